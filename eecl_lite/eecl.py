@@ -1,0 +1,192 @@
+"""Exploration-Enhanced Contrastive Learning (EECL): the novelty bonus of Section III.
+
+Paper symbols and their names here:
+
+=====================  ==========================  =========================================
+paper                  code                        meaning
+=====================  ==========================  =========================================
+S (state buffer)       ``EECL.states``             FIFO memory of novel states, Eq. (3)
+epsilon                ``threshold``               novelty radius, Eq. (5)
+r_max                  ``max_exploration_reward``  bonus of the first novel state, Eq. (6)
+gamma (Eq. 6)          ``reward_decay``            decay per novel state, Eq. (6)
+n                      ``n_novel``                 novel states found so far, Eq. (6)
+|S| max                ``max_states``              capacity of the memory
+=====================  ==========================  =========================================
+
+The rule (it is the contract other code and the tests rely on): a state ``s`` is novel when the
+memory is empty or ``min_i ||s - S_i||_2 >= threshold``. A novel state is stored (the oldest state
+is dropped first when the memory is full) and the k-th novel state (k = 0, 1, ...) earns
+``max_exploration_reward * reward_decay**k``; a state that is not novel earns exactly 0.
+
+The paper keeps a KD-tree and rebuilds it after every insertion (Eq. 4). The test only asks
+*whether any stored state lies closer than the threshold*, so an exact brute-force scan with a
+cheap filter does the same job at a fraction of the cost; see ``NoveltyIndex``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["EECL", "NoveltyIndex", "exact_distances"]
+
+
+def exact_distances(stored: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """Euclidean distances from ``state`` to every row of ``stored``, in float64.
+
+    This is the definition of distance the rule uses; every index must agree with it.
+    """
+    diff = np.asarray(stored, dtype=np.float64) - np.asarray(state, dtype=np.float64)
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+
+class NoveltyIndex:
+    """A FIFO ring of states that answers "is any stored state closer than r?" exactly.
+
+    A fast filter, ``||x||^2 + ||q||^2 - 2 x.q`` from one matrix-vector product, finds the few
+    stored states that could be within ``r`` (allowing for its rounding error); only those are
+    checked with ``exact_distances``. So the answer is the exact rule's answer on every input,
+    while the cost per query is one pass over memory.
+    """
+
+    def __init__(self, state_dim: int, capacity: int) -> None:
+        self.state_dim = state_dim
+        self.capacity = capacity
+        self._x = np.zeros((capacity, state_dim), dtype=np.float64)
+        self._sq = np.zeros(capacity, dtype=np.float64)  # ||x||^2 of each slot
+        self._size = 0
+        self._next = 0  # slot the next insertion overwrites (the oldest once full)
+
+    def __len__(self) -> int:
+        return self._size
+
+    def add(self, state: np.ndarray) -> None:
+        """Store ``state``, dropping the oldest stored state first when full."""
+        self._x[self._next] = state
+        self._sq[self._next] = float(state @ state)
+        self._next = (self._next + 1) % self.capacity
+        self._size = min(self._size + 1, self.capacity)
+
+    def any_within(self, state: np.ndarray, radius: float) -> bool:
+        """True when some stored state has exact distance ``< radius`` to ``state``."""
+        if self._size == 0:
+            return False
+        x, sq = self._x[: self._size], self._sq[: self._size]
+        q_sq = float(state @ state)
+        approx = sq - 2.0 * (x @ state) + q_sq
+        # Rounding error of the expansion is bounded by a few ulps of the magnitudes involved.
+        slack = 1e-12 * (sq + q_sq) + 1e-300
+        candidates = np.flatnonzero(approx < radius * radius + slack)
+        if candidates.size == 0:
+            return False
+        return bool(np.any(exact_distances(x[candidates], state) < radius))
+
+    def ordered(self) -> np.ndarray:
+        """The stored states, oldest first (a copy)."""
+        if self._size < self.capacity:
+            return self._x[: self._size].copy()
+        return np.concatenate([self._x[self._next :], self._x[: self._next]])
+
+    def load(self, states: np.ndarray) -> None:
+        """Replace the contents by ``states`` (oldest first), as ``ordered`` returned them."""
+        self._size = 0
+        self._next = 0
+        for s in states:
+            self.add(s)
+
+
+class EECL:
+    """The EECL novelty memory and its decaying exploration bonus (paper Section III).
+
+    :param state_dim: length of the state vectors.
+    :param threshold: novelty radius epsilon (>= 0); a state at distance exactly epsilon from
+        its nearest stored state is novel (Eq. 5 uses ``>=``).
+    :param max_exploration_reward: r_max, the bonus of the first novel state (>= 0).
+    :param reward_decay: gamma in Eq. (6), in (0, 1].
+    :param max_states: capacity of the FIFO memory (>= 1).
+    """
+
+    def __init__(
+        self,
+        state_dim: int,
+        threshold: float = 0.1,
+        max_exploration_reward: float = 0.75,
+        reward_decay: float = 0.997,
+        max_states: int = 1000,
+    ) -> None:
+        _check("state_dim", state_dim, int(state_dim) == state_dim and state_dim >= 1, "an integer >= 1")
+        _check("threshold", threshold, np.isfinite(threshold) and threshold >= 0, "finite and >= 0")
+        _check(
+            "max_exploration_reward",
+            max_exploration_reward,
+            np.isfinite(max_exploration_reward) and max_exploration_reward >= 0,
+            "finite and >= 0",
+        )
+        _check("reward_decay", reward_decay, 0 < reward_decay <= 1, "in (0, 1]")
+        _check("max_states", max_states, int(max_states) == max_states and max_states >= 1, "an integer >= 1")
+        self.state_dim = int(state_dim)
+        self.threshold = float(threshold)
+        self.max_exploration_reward = float(max_exploration_reward)
+        self.reward_decay = float(reward_decay)
+        self.max_states = int(max_states)
+        self.n_novel = 0
+        self._index = NoveltyIndex(self.state_dim, self.max_states)
+
+    def __len__(self) -> int:
+        return len(self._index)
+
+    def __repr__(self) -> str:
+        return (
+            f"EECL(state_dim={self.state_dim}, threshold={self.threshold}, "
+            f"max_exploration_reward={self.max_exploration_reward}, reward_decay={self.reward_decay}, "
+            f"max_states={self.max_states}; stored={len(self)}, n_novel={self.n_novel})"
+        )
+
+    @property
+    def states(self) -> np.ndarray:
+        """The stored states, oldest first, shape ``(len(self), state_dim)``."""
+        return self._index.ordered()
+
+    @property
+    def current_bonus(self) -> float:
+        """What the next novel state would earn: ``r_max * decay**n_novel`` (Eq. 6)."""
+        return self.max_exploration_reward * self.reward_decay**self.n_novel
+
+    def is_novel(self, state: np.ndarray) -> bool:
+        """Eq. (5): no stored state lies closer than the threshold. Changes nothing."""
+        return not self._index.any_within(self._as_state(state), self.threshold)
+
+    def bonus(self, state: np.ndarray) -> float:
+        """The exploration reward r_e of ``state``; a novel state is stored (Eqs. 3, 5, 6)."""
+        s = self._as_state(state)
+        if self._index.any_within(s, self.threshold):
+            return 0.0
+        r_e = self.current_bonus
+        self._index.add(s)
+        self.n_novel += 1
+        return r_e
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue exactly where this memory stands."""
+        return {"n_novel": self.n_novel, "states": self.states}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        states = np.asarray(state["states"], dtype=np.float64)
+        if states.ndim != 2 or states.shape[1] != self.state_dim or len(states) > self.max_states:
+            raise ValueError(f"EECL state of shape {states.shape} does not fit state_dim={self.state_dim}, max_states={self.max_states}")
+        self._index.load(states)
+        self.n_novel = int(state["n_novel"])
+
+    def _as_state(self, state: np.ndarray) -> np.ndarray:
+        s = np.asarray(state, dtype=np.float64).reshape(-1)
+        if s.shape[0] != self.state_dim:
+            raise ValueError(f"state has {s.shape[0]} entries, EECL expects state_dim={self.state_dim}")
+        if not np.all(np.isfinite(s)):
+            raise ValueError("state contains NaN or infinity; EECL cannot measure its novelty")
+        return s
+
+
+def _check(name: str, value: object, ok: bool, expected: str) -> None:
+    if not ok:
+        raise ValueError(f"{name} must be {expected}, got {value!r}")

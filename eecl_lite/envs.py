@@ -1,0 +1,140 @@
+"""Environments behind one Gymnasium API: robosuite Panda Lift, or any Gymnasium id.
+
+``make_env`` returns a ``gymnasium.Env`` whose ``step`` gives the 5-tuple
+``(obs, reward, terminated, truncated, info)``. For Lift the horizon is a ``TimeLimit``
+truncation (robosuite's own ``done`` at the horizon is switched off), so the learner never mistakes
+running out of time for a terminal state. ``reset(seed=k)`` makes the initial state a function
+of ``k`` alone: robosuite's internal random generator is reseeded in place.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import os
+import sys
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from eecl_lite.config import ConfigError
+
+__all__ = ["make_env", "check_env_id", "LiftEnv", "import_robosuite"]
+
+INSTALL_HINT = "robosuite is not installed; run `make setup` (or `pip install robosuite==1.5.2 'mujoco>=3.3,<3.4' h5py`)"
+
+
+def import_robosuite() -> Any:
+    """Import robosuite quietly: its import-time warnings (macros file, optional robot models,
+    whole-body IK) do not concern Lift and would clutter every notebook."""
+    if "robosuite" in sys.modules:
+        return sys.modules["robosuite"]
+    try:
+        with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):
+            import robosuite
+    except ImportError as err:
+        raise ImportError(f"{INSTALL_HINT} ({err})") from err
+    logger = logging.getLogger("robosuite_logs")
+    for handler in logger.handlers:
+        if isinstance(handler, logging.StreamHandler) and not isinstance(handler, logging.FileHandler):
+            handler.setStream(sys.stderr)  # the handler captured the redirected stream
+    logger.setLevel(logging.ERROR)  # per-construction notes about absent robot parts are noise too
+    return robosuite
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ``ConfigError`` unless ``env_id`` is 'Lift' or a registered Gymnasium id."""
+    if env_id == "Lift":
+        return
+    if env_id not in gym.envs.registry:
+        raise ConfigError(f"env: unknown environment {env_id!r}: use 'Lift' or a registered Gymnasium id such as 'Pendulum-v1'")
+
+
+class LiftEnv(gym.Wrapper):
+    """robosuite's GymWrapper around Lift, with seeded resets and ``info['is_success']``."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.robosuite_env = env.env  # GymWrapper keeps the robosuite environment here
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            # The cube placement and robot init noise draw from robosuite_env.rng; the placement
+            # sampler holds a reference to that generator, so it is reseeded in place.
+            self.robosuite_env.rng.bit_generator.state = np.random.default_rng(int(seed)).bit_generator.state
+        obs, info = self.env.reset()
+        return obs.astype(np.float32), info
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        info["is_success"] = bool(self.robosuite_env._check_success())
+        return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), info
+
+
+def make_env(
+    env_id: str = "Lift",
+    *,
+    horizon: int = 500,
+    reward_shaping: bool = True,
+    control_freq: int = 20,
+    controller: str = "BASIC",
+    render_size: int | None = None,
+) -> gym.Env:
+    """Build an environment.
+
+    :param env_id: 'Lift' (robosuite Panda Lift) or a registered Gymnasium id.
+    :param horizon: Lift: steps before truncation.
+    :param reward_shaping: Lift: dense shaped reward instead of the sparse success reward.
+    :param control_freq: Lift: control frequency in Hz.
+    :param controller: Lift: robosuite composite controller name (BASIC = OSC_POSE + gripper).
+    :param render_size: Lift: if set, an offscreen renderer of this many pixels square, for
+        ``env.render()`` frames from the front camera (needs ``MUJOCO_GL=egl`` or ``osmesa``).
+    """
+    check_env_id(env_id)
+    if env_id != "Lift":
+        env = gym.make(env_id)
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise ConfigError(f"env: {env_id} has a {type(env.action_space).__name__} action space; TD3 needs a continuous (Box) one")
+        return env
+    suite = import_robosuite()
+    from robosuite.controllers import load_composite_controller_config
+    from robosuite.wrappers import GymWrapper
+
+    if render_size is not None:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        controller_config = load_composite_controller_config(controller=controller, robot="Panda")
+    except Exception as err:  # robosuite raises several types for an unknown name
+        raise ConfigError(f"controller: unknown robosuite controller {controller!r}: {err}") from None
+    raw = suite.make(
+        "Lift",
+        robots="Panda",
+        controller_configs=controller_config,
+        has_renderer=False,
+        has_offscreen_renderer=render_size is not None,
+        use_camera_obs=False,
+        reward_shaping=reward_shaping,
+        control_freq=control_freq,
+        horizon=horizon,
+        ignore_done=True,  # the TimeLimit below truncates instead
+        hard_reset=False,  # ~100x faster resets, and offscreen frames stay correct
+        camera_names="frontview",
+        camera_heights=render_size or 256,
+        camera_widths=render_size or 256,
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # GymWrapper builds float64 boxes; replaced below
+        env: gym.Env = LiftEnv(GymWrapper(raw))
+    env.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=env.observation_space.shape, dtype=np.float32)
+    env.action_space = gym.spaces.Box(*(b.astype(np.float32) for b in raw.action_spec), dtype=np.float32)
+    return gym.wrappers.TimeLimit(env, max_episode_steps=horizon)
+
+
+def render_frame(env: gym.Env, camera: str = "frontview", size: int = 256) -> np.ndarray:
+    """An RGB frame (H, W, 3) of a Lift env made with ``render_size``, upright."""
+    raw = env.get_wrapper_attr("robosuite_env")
+    frame = raw.sim.render(camera_name=camera, width=size, height=size)
+    return np.ascontiguousarray(frame[::-1])
