@@ -13,7 +13,7 @@ from typing import Any
 
 from eecl_lite.config import METHODS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
 
-__all__ = ["main", "build_parser", "config_from_args"]
+__all__ = ["main", "build_parser", "config_from_args", "config_to_argv"]
 
 _PARSERS: dict[str, Any] = {"int": int, "float": float, "str": str}
 
@@ -69,6 +69,23 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     values = vars(args)
     pick = lambda cls: {f.name: values[f.name] for f in dataclasses.fields(cls) if f.name in values}  # noqa: E731
     return RunConfig(**pick(RunConfig), td3=TD3Config(**pick(TD3Config)), eecl=EECLConfig(**pick(EECLConfig)))
+
+
+def config_to_argv(config: RunConfig) -> list[str]:
+    """The ``train`` flags that rebuild ``config`` (the inverse of ``config_from_args``)."""
+    argv: list[str] = []
+    for obj in (config, config.td3, config.eecl):
+        for f in dataclasses.fields(obj):
+            if f.name in ("td3", "eecl"):
+                continue
+            flag, value = "--" + f.name.replace("_", "-"), getattr(obj, f.name)
+            if isinstance(value, bool):
+                argv.append(flag if value else "--no-" + f.name.replace("_", "-"))
+            elif isinstance(value, tuple):
+                argv += [flag, *map(str, value)]
+            else:
+                argv += [flag, repr(value) if isinstance(value, float) else str(value)]
+    return argv
 
 
 def main(argv: list[str] | None = None) -> int:

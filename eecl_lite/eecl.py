@@ -35,10 +35,11 @@ __all__ = ["EECL", "NoveltyIndex", "exact_distances"]
 def exact_distances(stored: np.ndarray, state: np.ndarray) -> np.ndarray:
     """Euclidean distances from ``state`` to every row of ``stored``, in float64.
 
-    This is the definition of distance the rule uses; every index must agree with it.
+    This is the definition of distance the rule uses (``numpy.linalg.norm`` along rows); every
+    index must agree with it to the last bit, so it is the only place distances are computed.
     """
     diff = np.asarray(stored, dtype=np.float64) - np.asarray(state, dtype=np.float64)
-    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+    return np.linalg.norm(diff, axis=1)
 
 
 class NoveltyIndex:

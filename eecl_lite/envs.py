@@ -30,7 +30,7 @@ INSTALL_HINT = "robosuite is not installed; run `make setup` (or `pip install ro
 def import_robosuite() -> Any:
     """Import robosuite quietly: its import-time warnings (macros file, optional robot models,
     whole-body IK) do not concern Lift and would clutter every notebook."""
-    if "robosuite" in sys.modules:
+    if sys.modules.get("robosuite") is not None:
         return sys.modules["robosuite"]
     try:
         with contextlib.redirect_stderr(io.StringIO()), contextlib.redirect_stdout(io.StringIO()):

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from eecl_lite.cli import config_to_argv
 from eecl_lite.config import RunConfig
 from eecl_lite.eecl import EECL
 from eecl_lite.envs import make_env
@@ -47,11 +48,13 @@ from eecl_lite.td3 import TD3
 
 __all__ = ["train", "evaluate", "episode_seed", "EVAL_COLUMNS", "EPISODE_COLUMNS", "AUTHORS_SECOND_MODULE", "provenance"]
 
-EVAL_COLUMNS = ["step", "return_mean", "return_std", "success_rate", "length_mean", "wall_s"]
+EVAL_COLUMNS = ["step", "return_mean", "return_std", "success_rate", "length_mean"]
 EPISODE_COLUMNS = [
     "episode", "step", "length", "env_return", "bonus_sum", "novel_states", "n_novel", "success",
-    "critic_loss", "actor_loss", "wall_s",
+    "critic_loss", "actor_loss",
 ]  # fmt: skip
+# The CSVs are a deterministic function of the config (no wall-clock columns), so one seed run
+# twice gives byte-identical files; timings go to result.json.
 #: The second EECL module that the authors' ``main.py`` builds (r_max, decay).
 AUTHORS_SECOND_MODULE = {"max_exploration_reward": 0.5, "reward_decay": 0.999}
 TIMERS = ("env", "act", "sample", "update", "eecl", "eval")
@@ -142,7 +145,8 @@ class _Run:
         if ckpt.exists():
             self._load(ckpt)
         else:
-            _write_json(run_dir / "config.json", {"run_id": config.run_id(), "config": config.to_dict(), "provenance": provenance()})
+            command = " ".join(["python -m eecl_lite train", *config_to_argv(config)])
+            _write_json(run_dir / "config.json", {"run_id": config.run_id(), "command": command, "config": config.to_dict(), "provenance": provenance()})
 
     # -- the loop -----------------------------------------------------------------------
     def loop(self, progress: bool) -> None:
@@ -151,7 +155,7 @@ class _Run:
         start = clock() - self.wall
         bar = _progress_bar(cfg, self.t, progress)
         if self.t == 0:
-            self._evaluate(start)
+            self._evaluate()
         while self.t < cfg.total_steps:
             # -- one episode ------------------------------------------------------------
             obs, _ = env.reset(seed=episode_seed(cfg.seed, self.episode))
@@ -194,7 +198,7 @@ class _Run:
                 done = terminated or truncated
                 obs = next_obs
                 if self.t % cfg.eval_every == 0:
-                    self._evaluate(start)
+                    self._evaluate()
                 if bar is not None:
                     bar.update(1)
             if not done:
@@ -205,7 +209,6 @@ class _Run:
                 "success": int(success),
                 "critic_loss": float(np.mean([x["critic_loss"] for x in losses])) if losses else math.nan,
                 "actor_loss": float(np.mean([x["actor_loss"] for x in losses])) if losses else math.nan,
-                "wall_s": clock() - start,
             })  # fmt: skip
             self.episode += 1
             if bar is not None:
@@ -214,7 +217,7 @@ class _Run:
                 self.wall = clock() - start
                 self._save()
         if self.evals[-1]["step"] != self.t:  # the budget is not a multiple of eval_every
-            self._evaluate(start)
+            self._evaluate()
         if bar is not None:
             bar.close()
         self._finish(clock() - start)
@@ -227,11 +230,10 @@ class _Run:
         """Novel states found so far by the configured module (0 for plain TD3)."""
         return self.novelty[0].n_novel if self.novelty else 0
 
-    def _evaluate(self, start: float) -> None:
+    def _evaluate(self) -> None:
         t0 = time.perf_counter()
         row = {"step": self.t, **evaluate(self.agent, self.eval_env, self.config.seed + 100, self.config.eval_episodes)}
         self.timers["eval"] += time.perf_counter() - t0
-        row["wall_s"] = time.perf_counter() - start
         self.evals.append(row)
         _write_csv(self.run_dir / "evals.csv", self.evals, EVAL_COLUMNS)  # visible while training
 

@@ -1,0 +1,138 @@
+"""The EECL contract: the novelty rule, FIFO eviction and the decaying bonus, exactly."""
+
+import numpy as np
+import pytest
+
+from eecl_lite import EECL
+from eecl_lite.eecl import exact_distances
+
+
+def brute_force_bonuses(states, threshold, r_max, decay, max_states):
+    """The rule written as plainly as possible: a list memory and a linear scan."""
+    memory, n, out = [], 0, []
+    for s in states:
+        novel = not memory or np.linalg.norm(np.array(memory) - s, axis=1).min() >= threshold
+        if novel:
+            if len(memory) == max_states:
+                memory.pop(0)
+            memory.append(np.asarray(s, dtype=np.float64))
+            out.append(r_max * decay**n)
+            n += 1
+        else:
+            out.append(0.0)
+    return out, n, memory
+
+
+def test_first_state_is_novel_and_earns_r_max():
+    m = EECL(2, threshold=0.1, max_exploration_reward=0.75, reward_decay=0.997)
+    assert m.bonus(np.zeros(2)) == 0.75
+    assert m.n_novel == 1 and len(m) == 1
+
+
+def test_threshold_boundary_is_inclusive():
+    m = EECL(2, threshold=0.5)
+    m.bonus(np.array([0.0, 0.0]))
+    assert m.bonus(np.array([0.0, 0.5])) > 0  # distance exactly epsilon: novel (>=)
+    assert m.bonus(np.array([0.0, 0.9999])) == 0.0  # 0.4999 from the second state: not novel
+    assert m.n_novel == 2
+
+
+def test_non_novel_state_earns_zero_and_is_not_stored():
+    m = EECL(3, threshold=1.0)
+    m.bonus(np.zeros(3))
+    assert m.bonus(np.full(3, 0.1)) == 0.0
+    assert len(m) == 1 and m.n_novel == 1
+
+
+def test_bonus_decays_geometrically_with_novel_count():
+    m = EECL(1, threshold=1.0, max_exploration_reward=2.0, reward_decay=0.5)
+    got = [m.bonus(np.array([float(k)])) for k in range(5)]
+    assert got == [2.0, 1.0, 0.5, 0.25, 0.125]
+
+
+def test_fifo_eviction_drops_the_oldest_state():
+    m = EECL(1, threshold=1.0, max_states=3)
+    for k in range(4):  # 0, 1, 2, 3: the fourth insertion drops 0
+        m.bonus(np.array([float(k)]))
+    assert len(m) == 3
+    np.testing.assert_array_equal(m.states[:, 0], [1.0, 2.0, 3.0])
+    assert m.bonus(np.array([0.0])) > 0  # 0 was forgotten, so it is novel again
+    np.testing.assert_array_equal(m.states[:, 0], [2.0, 3.0, 0.0])
+
+
+def test_zero_threshold_makes_every_state_novel_even_repeats():
+    m = EECL(2, threshold=0.0, max_states=5)
+    assert all(m.bonus(np.ones(2)) > 0 for _ in range(7))
+    assert len(m) == 5 and m.n_novel == 7
+
+
+@pytest.mark.parametrize("dim,threshold,max_states", [(2, 0.3, 10), (5, 0.8, 50), (60, 2.5, 1000), (3, 0.05, 7)])
+def test_bonus_sequence_matches_brute_force_on_random_streams(dim, threshold, max_states):
+    rng = np.random.default_rng(dim)
+    fresh = rng.normal(size=(1500, dim)) * rng.uniform(0.1, 3.0)
+    # Repeats and near-repeats of earlier states, plus large offsets (the filter's rounding case).
+    picks = fresh[rng.integers(0, 1500, size=1500)] + rng.normal(scale=threshold / 3, size=(1500, dim)) * (rng.random((1500, 1)) < 0.5)
+    stream = np.concatenate([fresh, picks, fresh[:200]])[rng.permutation(3200)] + 100.0
+    m = EECL(dim, threshold=threshold, max_exploration_reward=0.75, reward_decay=0.997, max_states=max_states)
+    got = [m.bonus(s) for s in stream]
+    want, n, memory = brute_force_bonuses(stream, threshold, 0.75, 0.997, max_states)
+    assert got == want  # identical, not approximately equal
+    assert m.n_novel == n and len(m) == len(memory) <= max_states
+    np.testing.assert_array_equal(m.states, np.array(memory))
+
+
+def test_states_exactly_at_threshold_in_many_dimensions_agree_with_brute_force():
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=(50, 8))
+    direction = rng.normal(size=(50, 8))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    stream = np.concatenate([base, base + 0.25 * direction, base + np.nextafter(0.25, 0) * direction])
+    m = EECL(8, threshold=0.25, max_states=1000)
+    got = [m.bonus(s) for s in stream]
+    want, _, _ = brute_force_bonuses(stream, 0.25, 0.75, 0.997, 1000)
+    assert got == want
+
+
+def test_is_novel_does_not_change_the_memory():
+    m = EECL(2, threshold=0.5)
+    assert m.is_novel(np.zeros(2))
+    assert len(m) == 0 and m.n_novel == 0
+
+
+def test_state_dict_round_trip_continues_the_same_sequence():
+    rng = np.random.default_rng(1)
+    stream = rng.normal(size=(400, 4))
+    a = EECL(4, threshold=1.0, max_states=30)
+    for s in stream[:200]:
+        a.bonus(s)
+    b = EECL(4, threshold=1.0, max_states=30)
+    b.load_state_dict(a.state_dict())
+    assert [a.bonus(s) for s in stream[200:]] == [b.bonus(s) for s in stream[200:]]
+
+
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        ({"threshold": -0.1}, "threshold"),
+        ({"max_states": 0}, "max_states"),
+        ({"reward_decay": 0.0}, "reward_decay"),
+        ({"reward_decay": 1.5}, "reward_decay"),
+        ({"max_exploration_reward": -1.0}, "max_exploration_reward"),
+        ({"threshold": float("nan")}, "threshold"),
+    ],
+)
+def test_bad_parameters_are_rejected_naming_the_parameter(kwargs, field):
+    with pytest.raises(ValueError, match=field):
+        EECL(4, **kwargs)
+
+
+def test_wrong_state_shape_or_nan_is_rejected():
+    m = EECL(3)
+    with pytest.raises(ValueError, match="state_dim=3"):
+        m.bonus(np.zeros(4))
+    with pytest.raises(ValueError, match="NaN"):
+        m.bonus(np.array([0.0, np.nan, 0.0]))
+
+
+def test_exact_distances_is_euclidean():
+    np.testing.assert_allclose(exact_distances(np.array([[3.0, 4.0], [0.0, 0.0]]), np.zeros(2)), [5.0, 0.0])

@@ -1,0 +1,71 @@
+"""Environments: robosuite Lift behind the Gymnasium API, seeded resets, clear errors."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from eecl_lite import ConfigError, RunConfig
+from eecl_lite.envs import make_env
+from eecl_lite.train import train
+
+
+@pytest.fixture(scope="module")
+def lift():
+    env = make_env("Lift", horizon=20)
+    yield env
+    env.close()
+
+
+def test_lift_has_gymnasium_api_and_paper_shapes(lift):
+    obs, info = lift.reset(seed=0)
+    assert obs.shape == (60,) and obs.dtype == np.float32 and isinstance(info, dict)
+    assert lift.action_space.shape == (7,)  # OSC_POSE arm + gripper
+    out = lift.step(np.zeros(7, dtype=np.float32))
+    assert len(out) == 5 and isinstance(out[1], float) and "is_success" in out[4]
+
+
+def test_lift_horizon_is_a_truncation_not_a_termination(lift):
+    lift.reset(seed=0)
+    for t in range(20):
+        _, _, terminated, truncated, _ = lift.step(np.zeros(7, dtype=np.float32))
+        assert not terminated
+        assert truncated == (t == 19)
+
+
+def test_lift_reset_is_a_function_of_its_seed(lift):
+    a, _ = lift.reset(seed=5)
+    lift.reset(seed=6)
+    b, _ = lift.reset(seed=5)
+    c, _ = lift.reset(seed=6)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+def test_gymnasium_id_works_and_discrete_one_is_refused():
+    env = make_env("Pendulum-v1")
+    assert env.action_space.shape == (1,)
+    with pytest.raises(ConfigError, match="continuous"):
+        make_env("CartPole-v1")
+
+
+def test_unknown_environment_is_named_in_the_error():
+    with pytest.raises(ConfigError, match="Lfit"):
+        make_env("Lfit")
+
+
+def test_missing_robosuite_error_says_how_to_install():
+    code = "import sys; sys.modules['robosuite'] = None\nfrom eecl_lite.envs import make_env\nmake_env('Lift')"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode != 0 and "make setup" in proc.stderr and "pip install robosuite" in proc.stderr
+
+
+def test_smoke_training_on_lift_writes_a_complete_run(tmp_path):
+    config = RunConfig(env="Lift", method="eecl", total_steps=300, eval_every=150, eval_episodes=1, horizon=100).replace(start_steps=100)
+    folder = train(config, tmp_path)
+    evals = pd.read_csv(folder / "evals.csv")
+    episodes = pd.read_csv(folder / "episodes.csv")
+    assert evals["step"].tolist() == [0, 150, 300] and evals["length_mean"].eq(100).all()
+    assert len(episodes) == 3 and (episodes["bonus_sum"] > 0).all() and episodes["n_novel"].is_monotonic_increasing

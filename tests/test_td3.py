@@ -1,0 +1,128 @@
+"""TD3's target, losses and update schedule, checked against computation by hand in numpy."""
+
+import numpy as np
+import pytest
+import torch
+
+from eecl_lite import TD3, TD3Config
+from eecl_lite.replay_buffer import Batch
+
+LOW, HIGH = np.array([-2.0, -1.0], dtype=np.float32), np.array([2.0, 3.0], dtype=np.float32)
+
+
+def np_mlp(seq, x):
+    """Forward pass of an nn.Sequential of Linear/ReLU layers, in float64 numpy."""
+    for layer in seq:
+        if isinstance(layer, torch.nn.Linear):
+            x = x @ layer.weight.detach().double().numpy().T + layer.bias.detach().double().numpy()
+        else:
+            x = np.maximum(x, 0.0)
+    return x
+
+
+def np_actor(actor, s):
+    scale, bias = (HIGH - LOW) / 2, (HIGH + LOW) / 2
+    return bias + scale * np.tanh(np_mlp(actor.net, s))
+
+
+def tiny_agent(**overrides):
+    torch.manual_seed(0)
+    cfg = TD3Config(hidden_sizes=(5, 4), **overrides)
+    return TD3(3, LOW, HIGH, cfg)
+
+
+def tiny_batch(n=6):
+    g = np.random.default_rng(0)
+    f = lambda *shape: torch.as_tensor(g.normal(size=shape), dtype=torch.float32)  # noqa: E731
+    not_done = torch.as_tensor([[1.0], [0.0], [1.0], [1.0], [0.0], [1.0]][:n])
+    return Batch(f(n, 3), f(n, 2).clamp(-1, 1), f(n, 1), f(n, 3), not_done)
+
+
+def test_target_is_clipped_double_q_with_clipped_smoothing_noise():
+    agent, batch = tiny_agent(), tiny_batch()
+    torch.manual_seed(123)
+    y = agent.target_q(batch).double().numpy()
+    torch.manual_seed(123)
+    eps = torch.randn_like(batch.action).double().numpy()
+    noise = np.clip(eps * 0.2, -0.5, 0.5) * (HIGH - LOW) / 2
+    s2 = batch.next_state.double().numpy()
+    a2 = np.clip(np_actor(agent.actor_target, s2) + noise, LOW, HIGH)
+    sa2 = np.concatenate([s2, a2], axis=1)
+    q_min = np.minimum(np_mlp(agent.critic_target.q1_net, sa2), np_mlp(agent.critic_target.q2_net, sa2))
+    want = batch.reward.double().numpy() + 0.99 * batch.not_done.double().numpy() * q_min
+    np.testing.assert_allclose(y, want, rtol=1e-5, atol=1e-5)
+
+
+def test_terminal_transition_target_is_the_reward_alone():
+    agent, batch = tiny_agent(), tiny_batch()
+    y = agent.target_q(batch)
+    np.testing.assert_allclose(y[1].numpy(), batch.reward[1].numpy())
+    np.testing.assert_allclose(y[4].numpy(), batch.reward[4].numpy())
+
+
+def test_critic_loss_is_sum_of_both_critics_mse():
+    agent, batch = tiny_agent(), tiny_batch()
+    y = torch.linspace(-1, 1, 6).reshape(6, 1)
+    sa = np.concatenate([batch.state.numpy(), batch.action.numpy()], axis=1).astype(np.float64)
+    q1, q2 = np_mlp(agent.critic.q1_net, sa), np_mlp(agent.critic.q2_net, sa)
+    want = np.mean((q1 - y.numpy()) ** 2) + np.mean((q2 - y.numpy()) ** 2)
+    assert agent.critic_loss(batch, y).item() == pytest.approx(want, rel=1e-5)
+
+
+def test_actor_loss_is_minus_mean_q1_of_the_policy_action():
+    agent, batch = tiny_agent(), tiny_batch()
+    s = batch.state.double().numpy()
+    sa = np.concatenate([s, np_actor(agent.actor, s)], axis=1)
+    want = -np.mean(np_mlp(agent.critic.q1_net, sa))
+    assert agent.actor_loss(batch).item() == pytest.approx(want, rel=1e-5)
+
+
+def params(module):
+    return [p.detach().clone() for p in module.parameters()]
+
+
+def same(a, b):
+    return all(torch.equal(x, y) for x, y in zip(a, b))
+
+
+def test_actor_and_targets_move_only_every_policy_freq_updates():
+    agent, batch = tiny_agent(policy_freq=2), tiny_batch()
+    actor0, critic0, actor_t0, critic_t0 = params(agent.actor), params(agent.critic), params(agent.actor_target), params(agent.critic_target)
+    assert agent.update(batch) is None
+    assert not same(params(agent.critic), critic0)  # critics learn every step
+    assert same(params(agent.actor), actor0) and same(params(agent.actor_target), actor_t0) and same(params(agent.critic_target), critic_t0)
+    losses = agent.update(batch)
+    assert set(losses) == {"critic_loss", "actor_loss"}
+    assert not same(params(agent.actor), actor0) and not same(params(agent.actor_target), actor_t0)
+
+
+def test_soft_update_is_polyak_averaging_with_tau():
+    agent = tiny_agent(tau=0.25)
+    with torch.no_grad():
+        for p in agent.critic.parameters():
+            p.add_(1.0)
+    before_t, net = params(agent.critic_target), params(agent.critic)
+    agent.soft_update()
+    for t_old, p, t_new in zip(before_t, net, params(agent.critic_target)):
+        torch.testing.assert_close(t_new, 0.25 * p + 0.75 * t_old)
+
+
+def test_actor_output_respects_asymmetric_action_bounds():
+    agent = tiny_agent()
+    with torch.no_grad():
+        agent.actor.net[-1].bias.fill_(100.0)  # saturate tanh at +1
+    np.testing.assert_allclose(agent.select_action(np.zeros(3)), HIGH, rtol=1e-6)
+    a = agent.explore(np.zeros(3), np.random.default_rng(0))
+    assert np.all(a <= HIGH) and np.all(a >= LOW)
+
+
+def test_paper_defaults():
+    cfg = TD3Config()
+    assert cfg.hidden_sizes == (400, 300) and cfg.batch_size == 128 and cfg.buffer_size == 1_000_000
+    assert (cfg.actor_lr, cfg.critic_lr, cfg.critic_weight_decay) == (1e-3, 1e-3, 0.005)
+    assert (cfg.policy_noise, cfg.noise_clip, cfg.policy_freq, cfg.tau, cfg.discount) == (0.2, 0.5, 2, 0.005, 0.99)
+    assert (cfg.start_steps, cfg.expl_noise) == (1000, 0.1)
+    agent = TD3(60, -np.ones(7), np.ones(7))
+    assert isinstance(agent.critic_optimizer, torch.optim.AdamW) and agent.critic_optimizer.defaults["weight_decay"] == 0.005
+    assert type(agent.actor_optimizer) is torch.optim.Adam
+    assert agent.critic.q1_net[0].in_features == 67  # state and action enter at the first layer

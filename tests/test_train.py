@@ -1,0 +1,101 @@
+"""Training: determinism, the run store, resuming after kill -9, and the bonus kept apart."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from eecl_lite import RunConfig
+from eecl_lite.cli import config_to_argv
+from eecl_lite.train import EPISODE_COLUMNS, EVAL_COLUMNS, train
+
+
+def pendulum(method="td3", **changes):
+    """A Pendulum run small enough to train in seconds (episodes are 200 steps)."""
+    base = RunConfig(env="Pendulum-v1", method=method, seed=0, total_steps=800, eval_every=400, eval_episodes=2, checkpoint_every=200)
+    return base.replace(hidden_sizes=(32, 32), start_steps=200, batch_size=32, buffer_size=10_000, **changes)
+
+
+def test_run_folder_has_config_logs_and_result(tmp_path):
+    config = pendulum("eecl")
+    folder = train(config, tmp_path)
+    assert folder.name == config.run_id()
+    meta = json.loads((folder / "config.json").read_text())
+    assert RunConfig.from_dict(meta["config"]) == config
+    assert meta["provenance"]["versions"]["torch"] and "git_commit" in meta["provenance"]
+    assert meta["command"].startswith("python -m eecl_lite train")
+    evals = pd.read_csv(folder / "evals.csv")
+    assert list(evals.columns) == EVAL_COLUMNS and evals["step"].tolist() == [0, 400, 800]
+    episodes = pd.read_csv(folder / "episodes.csv")
+    assert list(episodes.columns) == EPISODE_COLUMNS and episodes["step"].tolist() == [200, 400, 600, 800]
+    assert (folder / "result.json").exists() and (folder / "policy.pt").exists()
+    assert not (folder / "checkpoint.pt").exists()
+
+
+def test_same_seed_twice_gives_identical_logs(tmp_path):
+    config = pendulum("eecl")
+    a, b = train(config, tmp_path / "a"), train(config, tmp_path / "b")
+    for name in ("evals.csv", "episodes.csv"):
+        assert (a / name).read_bytes() == (b / name).read_bytes()
+    assert (a / "evals.csv").read_bytes() != (train(config.replace(seed=1), tmp_path / "c") / "evals.csv").read_bytes()
+
+
+def test_finished_run_is_not_trained_again(tmp_path):
+    folder = train(pendulum(), tmp_path)
+    stamp = (folder / "result.json").stat().st_mtime_ns
+    assert train(pendulum(), tmp_path) == folder
+    assert (folder / "result.json").stat().st_mtime_ns == stamp
+
+
+def test_paper_variant_adds_one_decaying_bonus_of_next_state(tmp_path):
+    # threshold 0: every state is novel, so episode 0's bonus is sum_k 0.75 * 0.997**k over its 200 steps.
+    episodes = pd.read_csv(train(pendulum("eecl", threshold=0.0), tmp_path) / "episodes.csv")
+    k = np.arange(200)
+    assert episodes["bonus_sum"][0] == pytest.approx(np.sum(0.75 * 0.997**k), rel=1e-12)
+    assert episodes["novel_states"].tolist() == [200] * 4 and episodes["n_novel"].tolist() == [200, 400, 600, 800]
+
+
+def test_authors_code_variant_adds_two_modules_bonuses(tmp_path):
+    episodes = pd.read_csv(train(pendulum("eecl-authors-code", threshold=0.0), tmp_path) / "episodes.csv")
+    k = np.arange(200)
+    assert episodes["bonus_sum"][0] == pytest.approx(np.sum(0.75 * 0.997**k + 0.5 * 0.999**k), rel=1e-12)
+
+
+def test_env_return_is_logged_without_the_bonus(tmp_path):
+    td3 = pd.read_csv(train(pendulum("td3"), tmp_path) / "episodes.csv")
+    eecl = pd.read_csv(train(pendulum("eecl", max_exploration_reward=1000.0), tmp_path) / "episodes.csv")
+    assert (td3["bonus_sum"] == 0).all()
+    # During the random warm-up both runs act identically, so their environment returns match.
+    assert eecl["env_return"][0] == td3["env_return"][0]
+    assert eecl["bonus_sum"][0] > 1000
+
+
+def test_kill_9_then_resume_gives_the_uninterrupted_logs(tmp_path):
+    config = pendulum("eecl", total_steps=2000, eval_every=200, checkpoint_every=200)
+    reference = train(config, tmp_path / "reference")
+    store = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "eecl_lite", "train", *config_to_argv(config), "--out", str(store), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    folder = store / config.run_id()
+    deadline = time.time() + 120
+    while not (folder / "checkpoint.pt").exists() or len(pd.read_csv(folder / "evals.csv")) < 5:
+        assert proc.poll() is None, "training ended before it could be killed"
+        assert time.time() < deadline
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (folder / "result.json").exists()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)
+    for name in ("evals.csv", "episodes.csv"):
+        assert (folder / name).read_bytes() == (reference / name).read_bytes()
+
+
+def test_budget_not_multiple_of_eval_every_still_ends_with_an_evaluation(tmp_path):
+    evals = pd.read_csv(train(pendulum(total_steps=500), tmp_path) / "evals.csv")
+    assert evals["step"].tolist() == [0, 400, 500]
