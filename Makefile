@@ -1,0 +1,106 @@
+# eecl_lite: `make book` builds the book, `make test` runs the tests (each sets itself up first).
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+PROFILE ?= quick
+# Chapters: MyST notebooks in book/chapters; executed copies go to book/*.ipynb (not committed).
+CHAPTERS := $(sort $(basename $(notdir $(wildcard book/chapters/*.md))))
+EXECUTED := $(addprefix book/,$(addsuffix .ipynb,$(CHAPTERS)))
+SMOKE := $(addprefix book/_smoke/,$(addsuffix .ipynb,$(CHAPTERS)))
+MATHJAX := /usr/share/javascript/mathjax
+export MUJOCO_GL ?= egl
+export PYDEVD_DISABLE_FILE_VALIDATION := 1
+
+.PHONY: setup system-deps test test-slow book notebooks reproduce sweep bench parity screenshots clean help
+.DELETE_ON_ERROR:
+
+help:
+	@echo "make book       build the book into _build/html from the committed results (sets up first)"
+	@echo "make test       unit tests + every chapter under nbval with the smoke profile"
+	@echo "make reproduce  re-run every chapter, training what data/runs lacks (FRESH=1: into an empty store)"
+	@echo "make sweep      train every run of PROFILE (default quick) in the background-safe, resumable way"
+	@echo "make bench      the performance benchmarks (benchmarks/*.py), CSVs into benchmarks/results"
+	@echo "make parity     our TD3 against Stable-Baselines3's on Pendulum-v1 and Lift"
+
+# -- environment ----------------------------------------------------------------------
+setup: $(VENV)/.installed system-deps
+
+$(VENV)/.installed: pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --upgrade pip
+	$(VENV)/bin/pip install --quiet -c constraints.txt -e ".[book,test,bench]"
+	touch $@
+
+# Debian packages: MathJax served from the build (math renders offline) and MuJoCo's CPU renderer.
+system-deps:
+	@missing=""; \
+	[ -f $(MATHJAX)/MathJax.js ] || missing="$$missing libjs-mathjax"; \
+	[ -e /usr/lib/x86_64-linux-gnu/libOSMesa.so.8 ] || [ -e /usr/lib/aarch64-linux-gnu/libOSMesa.so.8 ] || missing="$$missing libosmesa6 libegl1 libgl1-mesa-dri"; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then echo "installing Debian packages:$$missing"; apt-get install -y -qq $$missing >/dev/null || { apt-get update -qq >/dev/null && apt-get install -y -qq $$missing >/dev/null; }; \
+	  else echo "please install the Debian packages:$$missing (sudo apt-get install$$missing)"; fi; \
+	fi
+
+# -- tests ----------------------------------------------------------------------------
+# Unit tests, then every chapter with the smoke profile: papermill executes it (training tiny runs
+# into data/smoke), then nbval runs it again and checks the cells marked NBVAL_CHECK_OUTPUT
+# against that first execution, so those outputs must come from the store unchanged.
+test: setup
+	$(PY) -m pytest -q tests
+	$(MAKE) --no-print-directory smoke-notebooks
+	$(PY) -m pytest -q -p no:cacheprovider --nbval-lax --nbval-current-env -o addopts="" $(SMOKE)
+
+test-slow: setup
+	$(PY) -m pytest -q -m slow tests
+
+smoke-notebooks: $(SMOKE)
+
+book/_smoke/%.ipynb: book/chapters/%.md eecl_lite/*.py
+	@mkdir -p book/_smoke
+	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
+	$(VENV)/bin/papermill --log-level WARNING -k python3 -p profile smoke $@.src.ipynb $@
+	@rm -f $@.src.ipynb
+
+# -- the book -------------------------------------------------------------------------
+book: setup notebooks _build/.mathjax
+	$(VENV)/bin/jupyter-book build . -n -W --keep-going --builder html
+	@cp -r _build/.mathjax/mathjax _build/html/_static/
+	@echo "book: file://$(CURDIR)/_build/html/index.html"
+
+notebooks: $(EXECUTED)
+
+book/%.ipynb: book/chapters/%.md eecl_lite/*.py
+	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
+	$(VENV)/bin/papermill --log-level WARNING -k python3 -p profile $(PROFILE) $@.src.ipynb $@
+	@rm -f $@.src.ipynb
+
+_build/.mathjax: | setup
+	@mkdir -p $@ && rm -rf $@/mathjax && cp -r $(MATHJAX) $@/mathjax
+
+# Re-run every chapter even if its executed copy is up to date; training what the store lacks.
+reproduce: setup
+ifeq ($(FRESH),1)
+	@stamp=$$(date +%Y%m%d-%H%M%S); [ -d data/runs ] && mv data/runs data/runs.before-$$stamp && echo "moved the old store to data/runs.before-$$stamp"; true
+endif
+	$(PY) -m eecl_lite.experiments $(PROFILE)
+	rm -f $(EXECUTED)
+	$(MAKE) --no-print-directory book PROFILE=$(PROFILE)
+
+sweep: setup
+	$(PY) -m eecl_lite.experiments $(PROFILE)
+
+# -- measurements ---------------------------------------------------------------------
+bench: setup
+	$(PY) benchmarks/run_all.py
+
+parity: setup
+	$(PY) benchmarks/td3_parity.py
+
+# Headless Chromium screenshots of the built pages (for looking at the book, not for CI).
+screenshots:
+	@command -v chromium >/dev/null || apt-get install -y -qq chromium >/dev/null
+	$(PY) benchmarks/screenshots.py
+
+clean:
+	rm -rf _build book/*.ipynb book/_smoke data/smoke
