@@ -22,7 +22,7 @@ import numpy as np
 
 from eecl_lite.config import ConfigError
 
-__all__ = ["make_env", "check_env_id", "LiftEnv", "import_robosuite"]
+__all__ = ["make_env", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout"]
 
 INSTALL_HINT = "robosuite is not installed; run `make setup` (or `pip install robosuite==1.5.2 'mujoco>=3.3,<3.4' h5py`)"
 
@@ -138,3 +138,21 @@ def render_frame(env: gym.Env, camera: str = "frontview", size: int = 256) -> np
     raw = env.get_wrapper_attr("robosuite_env")
     frame = raw.sim.render(camera_name=camera, width=size, height=size)
     return np.ascontiguousarray(frame[::-1])
+
+
+def observation_layout(env: gym.Env) -> list[tuple[str, int]]:
+    """The named parts of a Lift observation in flat order, as ``(name, size)`` pairs.
+
+    GymWrapper concatenates the ``object-state`` group, then ``robot0_proprio-state``; each group
+    is its enabled observables in robosuite's order (``robot0_joint_acc`` included).
+    """
+    raw = env.get_wrapper_attr("robosuite_env")
+    values = raw._get_observations()
+    groups: dict[str, list[tuple[str, int]]] = {}
+    for name, observable in raw._observables.items():
+        if observable.is_enabled() and observable.is_active():
+            groups.setdefault(observable.modality, []).append((name, int(np.asarray(values[name]).size)))
+    layout = [part for key in env.get_wrapper_attr("keys") for part in groups[key.removesuffix("-state")]]
+    if sum(n for _, n in layout) != env.observation_space.shape[0]:
+        raise RuntimeError("observation layout does not add up to the observation size")
+    return layout

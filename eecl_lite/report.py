@@ -1,0 +1,171 @@
+"""Statistics and figures for the book: learning curves over seeds and honest comparisons.
+
+Each run contributes one number per metric (seeds are the unit of replication, never
+evaluation episodes), and a comparison reports the difference of means with a bootstrap 95%
+confidence interval and Welch's t-test. With three seeds an interval is wide; the verdict says
+"no detectable difference" whenever the interval contains zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+__all__ = ["per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_study", "KnobStudy", "LABELS"]
+
+
+def per_run(evals: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
+    """One row per run: ``final`` (last evaluation's mean return), ``auc`` (mean over all
+    evaluations, the area under the learning curve per step) and ``final_success``."""
+    keys = [*by, "seed"]
+    last_step = evals.groupby(keys)["step"].transform("max")
+    final = evals[evals["step"] == last_step].set_index(keys)
+    out = pd.DataFrame({
+        "final": final["return_mean"],
+        "final_success": final["success_rate"],
+        "auc": evals.groupby(keys)["return_mean"].mean(),
+    })  # fmt: skip
+    return out.reset_index()
+
+
+def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
+    """Mean, standard deviation and number of seeds of each metric, per configuration."""
+    agg = runs.groupby(list(by)).agg(
+        seeds=("seed", "count"),
+        final_mean=("final", "mean"),
+        final_std=("final", "std"),
+        auc_mean=("auc", "mean"),
+        auc_std=("auc", "std"),
+        success_mean=("final_success", "mean"),
+    )
+    return agg.round(2)
+
+
+def compare(a: np.ndarray, b: np.ndarray, n_boot: int = 10_000, seed: int = 0) -> dict[str, float]:
+    """Difference of means ``mean(b) - mean(a)``, its bootstrap 95% CI (seeds resampled within
+    each group) and Welch's t-test p-value."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if len(a) < 2 or len(b) < 2:
+        return {"diff": float(np.mean(b) - np.mean(a)), "ci_low": np.nan, "ci_high": np.nan, "p_welch": np.nan, "n_a": len(a), "n_b": len(b)}
+    rng = np.random.default_rng(seed)
+    boot = rng.choice(b, (n_boot, len(b))).mean(1) - rng.choice(a, (n_boot, len(a))).mean(1)
+    low, high = np.percentile(boot, [2.5, 97.5])
+    p = stats.ttest_ind(b, a, equal_var=False).pvalue if np.std(a) + np.std(b) > 0 else np.nan
+    return {"diff": float(b.mean() - a.mean()), "ci_low": float(low), "ci_high": float(high), "p_welch": float(p), "n_a": len(a), "n_b": len(b)}
+
+
+def verdict(result: dict[str, float], what: str, metric: str = "final return") -> str:
+    """A plain sentence for a ``compare`` result."""
+    d, lo, hi, p = result["diff"], result["ci_low"], result["ci_high"], result["p_welch"]
+    n = f"{result['n_b']} vs {result['n_a']} seeds"
+    if np.isnan(lo):
+        return f"{what}: {metric} differs by {d:+.1f}, but {n} are too few for an interval."
+    if lo <= 0 <= hi:
+        return (f"{what}: no detectable difference in {metric} ({d:+.1f}; 95% bootstrap CI [{lo:.1f}, {hi:.1f}] "
+                f"contains 0; Welch p = {p:.2f}; {n}).")  # fmt: skip
+    direction = "higher" if d > 0 else "lower"
+    return (f"{what}: {metric} is {direction} by {abs(d):.1f} (95% bootstrap CI [{lo:.1f}, {hi:.1f}]; Welch p = {p:.2f}; {n}). "
+            "With this few seeds, treat it as a lead to test with more seeds, not a settled result.")  # fmt: skip
+
+
+def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None, palette: str = "colorblind"):
+    """Mean evaluation return over seeds with a 95% bootstrap band, one line per ``hue`` value."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4))
+    sns.lineplot(data=evals, x="step", y="return_mean", hue=hue, errorbar=("ci", 95), n_boot=2000, seed=0,
+                 marker="o", ax=ax, palette=palette)  # fmt: skip
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("evaluation return (environment reward only)")
+    if title:
+        ax.set_title(title)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def plot_knob(runs: pd.DataFrame, knob: str, metric: str = "final", ax=None, baseline: float | None = None, label: str | None = None):
+    """Per-seed points and the mean of ``metric`` against an EECL knob's values."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5.5, 3.8))
+    order = sorted(runs[knob].unique())
+    sns.stripplot(data=runs, x=knob, y=metric, order=order, color="0.35", size=6, jitter=0.08, ax=ax)
+    sns.pointplot(data=runs, x=knob, y=metric, order=order, errorbar=("ci", 95), n_boot=2000, seed=0,
+                  color="C0", markers="D", linestyles="-", ax=ax)  # fmt: skip
+    if baseline is not None:
+        ax.axhline(baseline, color="C3", ls="--", lw=1.2, label="TD3 (no bonus), mean")
+        ax.legend(loc="best")
+    ax.set_xlabel(label or knob)
+    ax.set_ylabel({"final": "final evaluation return", "auc": "mean return over evaluations"}.get(metric, metric))
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def source(obj: object) -> None:
+    """Print where ``obj`` is defined (path:line, relative to the repository) and its code."""
+    import inspect
+    from pathlib import Path
+
+    obj = inspect.unwrap(obj)  # see through decorators such as torch.no_grad
+    lines, start = inspect.getsourcelines(obj)
+    path = Path(inspect.getsourcefile(obj)).resolve()
+    root = Path(__file__).resolve().parent.parent
+    print(f"# {path.relative_to(root)}:{start}")
+    print("".join(lines).rstrip())
+
+
+#: How the book names the methods.
+LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)"}
+
+
+@dataclass
+class KnobStudy:
+    """The runs of one ablation, their per-run metrics, the table and the comparisons."""
+
+    knob: str
+    paper_value: float
+    evals: pd.DataFrame
+    episodes: pd.DataFrame
+    runs: pd.DataFrame
+    td3_runs: pd.DataFrame
+    table: pd.DataFrame
+    versus_td3: pd.DataFrame
+    conclusion: str
+
+
+def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> KnobStudy:
+    """Train what is missing and analyse TD3+EECL with ``knob`` varied, against plain TD3."""
+    from eecl_lite.config import EECLConfig
+    from eecl_lite.experiments import STORES, ablation, comparison
+    from eecl_lite.store import ensure, load_episodes, load_evals
+
+    store = STORES[profile]
+    configs = ablation(knob, profile, values, seeds)
+    td3 = [c for c in comparison(profile, seeds) if c.method == "td3"]
+    ensure(configs + td3, store)
+    evals, td3_evals = load_evals(configs, store), load_evals(td3, store)
+    runs, td3_runs = per_run(evals, [knob]), per_run(td3_evals, [])
+    table = summary_table(runs, [knob])
+    rows = []
+    for value, g in runs.groupby(knob):
+        for metric in ("final", "auc"):
+            rows.append({knob: value, "metric": metric, **compare(td3_runs[metric].to_numpy(), g[metric].to_numpy())})
+    versus = pd.DataFrame(rows).round(3)
+    paper_value = getattr(EECLConfig(), knob)
+    values = sorted(runs[knob].unique())
+    lines = []
+    for value in values:
+        res = versus[(versus[knob] == value) & (versus["metric"] == "final")].iloc[0].to_dict()
+        lines.append("- " + verdict(res, f"{knob} = {value:g} vs TD3"))
+    lo_v, hi_v = values[0], values[-1]
+    spread = compare(runs.loc[runs[knob] == lo_v, "final"].to_numpy(), runs.loc[runs[knob] == hi_v, "final"].to_numpy())
+    lines.append("- " + verdict(spread, f"{knob} = {hi_v:g} vs {knob} = {lo_v:g} (the ends of the grid)"))
+    return KnobStudy(knob, paper_value, evals, load_episodes(configs, store), runs, td3_runs, table, versus, "\n".join(lines))
