@@ -8,9 +8,10 @@ Profiles:
 
 * ``smoke`` -- CI: every chapter in a minute or two (tiny Lift runs, 2 seeds); its store is
   ``data/smoke`` and is not committed.
-* ``quick`` -- the published results of this version of the book: Panda Lift, 10,000 steps per
-  run (twice the paper's "5000 time steps"), horizon 200, 3 seeds; about 1.5 hours of training on
-  two cores. Store ``data/runs`` (committed).
+* ``quick`` -- the published results of this version of the book: Panda Lift, horizon 200, 3
+  seeds; 10,000 steps per run for the comparison and the variants (twice the paper's "5000 time
+  steps"), 6,000 for the ablations; about two hours of training on two cores. Store
+  ``data/runs`` (committed).
 * ``full`` -- room for the paper-scale study: 5 seeds, 500,000 steps, horizon 500, 10 evaluation
   episodes. Not yet run.
 """
@@ -23,9 +24,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from eecl_lite.config import RunConfig
+from eecl_lite.config import EECLConfig, RunConfig
 
-__all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "variants", "all_runs"]
+__all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,11 +41,13 @@ class Profile:
     eval_episodes: int
     horizon: int
     start_steps: int = 1000
+    ablation_steps: int | None = None
+    """Budget of the ablation runs (None: ``total_steps``); see ``ablation``."""
 
 
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(seeds=(0, 1), total_steps=600, eval_every=300, eval_episodes=1, horizon=100, start_steps=200),
-    "quick": Profile(seeds=(0, 1, 2), total_steps=10_000, eval_every=2000, eval_episodes=3, horizon=200),
+    "quick": Profile(seeds=(0, 1, 2), total_steps=10_000, eval_every=2000, eval_episodes=3, horizon=200, ablation_steps=6000),
     "full": Profile(seeds=(0, 1, 2, 3, 4), total_steps=500_000, eval_every=10_000, eval_episodes=10, horizon=500),
 }
 
@@ -83,11 +86,25 @@ def comparison(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -
 
 
 def ablation(knob: str, profile: str, values: tuple[float, ...] | list[float] | None = None, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
-    """Chapters 5-7: TD3+EECL with one EECL knob varied over ``values``, every seed."""
+    """Chapters 5-7: TD3+EECL with one EECL knob varied over ``values``, every seed.
+
+    The runs get the profile's ``ablation_steps``, except at the paper's value of the knob:
+    there the chapter-4 run is reused. Training never depends on the budget (evaluations do not
+    touch the training random streams), so the first ``ablation_steps`` steps of that longer
+    run are exactly the shorter run; ``budget`` tells readers where to cut its curve.
+    """
     if knob not in GRIDS:
         raise ValueError(f"unknown EECL knob {knob!r}: choose one of {', '.join(GRIDS)}")
+    paper_value = getattr(EECLConfig(), knob)
     base = base_config(profile).replace(method="eecl")
-    return [base.replace(seed=s, **{knob: v}) for v in (values or GRIDS[knob]) for s in _seeds(profile, seeds)]
+    short = base.replace(total_steps=budget(profile))
+    return [(base if v == paper_value else short).replace(seed=s, **{knob: v}) for v in (values or GRIDS[knob]) for s in _seeds(profile, seeds)]
+
+
+def budget(profile: str) -> int:
+    """Steps of the ablation runs of ``profile`` (their curves, and the references', end here)."""
+    p = _profile(profile)
+    return p.ablation_steps or p.total_steps
 
 
 def variants(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:

@@ -61,14 +61,14 @@ def compare(a: np.ndarray, b: np.ndarray, n_boot: int = 10_000, seed: int = 0) -
 def verdict(result: dict[str, float], what: str, metric: str = "final return") -> str:
     """A plain sentence for a ``compare`` result."""
     d, lo, hi, p = result["diff"], result["ci_low"], result["ci_high"], result["p_welch"]
-    n = f"{result['n_b']} vs {result['n_a']} seeds"
+    n = f"{result['n_b']:.0f} vs {result['n_a']:.0f} seeds"
     if np.isnan(lo):
-        return f"{what}: {metric} differs by {d:+.1f}, but {n} are too few for an interval."
+        return f"{what}: {metric} differs by {d:+.3g}, but {n} are too few for an interval."
+    ci = f"95% bootstrap CI [{lo:.3g}, {hi:.3g}]"
     if lo <= 0 <= hi:
-        return (f"{what}: no detectable difference in {metric} ({d:+.1f}; 95% bootstrap CI [{lo:.1f}, {hi:.1f}] "
-                f"contains 0; Welch p = {p:.2f}; {n}).")  # fmt: skip
+        return f"{what}: no detectable difference in {metric} ({d:+.3g}; {ci} contains 0; Welch p = {p:.2f}; {n})."
     direction = "higher" if d > 0 else "lower"
-    return (f"{what}: {metric} is {direction} by {abs(d):.1f} (95% bootstrap CI [{lo:.1f}, {hi:.1f}]; Welch p = {p:.2f}; {n}). "
+    return (f"{what}: {metric} is {direction} by {abs(d):.3g} ({ci}; Welch p = {p:.2f}; {n}). "
             "With this few seeds, treat it as a lead to test with more seeds, not a settled result.")  # fmt: skip
 
 
@@ -144,21 +144,25 @@ class KnobStudy:
 def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> KnobStudy:
     """Train what is missing and analyse TD3+EECL with ``knob`` varied, against plain TD3."""
     from eecl_lite.config import EECLConfig
-    from eecl_lite.experiments import STORES, ablation, comparison
+    from eecl_lite.experiments import STORES, ablation, budget, comparison
     from eecl_lite.store import ensure, load_episodes, load_evals
 
     store = STORES[profile]
     configs = ablation(knob, profile, values, seeds)
     td3 = [c for c in comparison(profile, seeds) if c.method == "td3"]
     ensure(configs + td3, store)
-    evals, td3_evals = load_evals(configs, store), load_evals(td3, store)
+    # Runs longer than the ablation budget are cut there: their first steps are the shorter run.
+    steps = budget(profile)
+    evals = load_evals(configs, store).query("step <= @steps")
+    td3_evals = load_evals(td3, store).query("step <= @steps")
+    episodes = load_episodes(configs, store).query("step <= @steps")
     runs, td3_runs = per_run(evals, [knob]), per_run(td3_evals, [])
     table = summary_table(runs, [knob])
     rows = []
     for value, g in runs.groupby(knob):
         for metric in ("final", "auc"):
             rows.append({knob: value, "metric": metric, **compare(td3_runs[metric].to_numpy(), g[metric].to_numpy())})
-    versus = pd.DataFrame(rows).round(3)
+    versus = pd.DataFrame(rows)
     paper_value = getattr(EECLConfig(), knob)
     values = sorted(runs[knob].unique())
     lines = []
@@ -168,4 +172,6 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     lo_v, hi_v = values[0], values[-1]
     spread = compare(runs.loc[runs[knob] == lo_v, "final"].to_numpy(), runs.loc[runs[knob] == hi_v, "final"].to_numpy())
     lines.append("- " + verdict(spread, f"{knob} = {hi_v:g} vs {knob} = {lo_v:g} (the ends of the grid)"))
-    return KnobStudy(knob, paper_value, evals, load_episodes(configs, store), runs, td3_runs, table, versus, "\n".join(lines))
+    stats_cols = ["diff", "ci_low", "ci_high", "p_welch"]
+    versus[stats_cols] = versus[stats_cols].round(3)  # rounded for display only, after the lookups above
+    return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, table, versus, "\n".join(lines))

@@ -10,6 +10,7 @@ checkpoint.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import subprocess
@@ -23,7 +24,7 @@ import pandas as pd
 from eecl_lite.cli import config_to_argv
 from eecl_lite.config import RunConfig
 
-__all__ = ["run_dir", "is_done", "ensure", "load_evals", "load_episodes", "load_results", "describe"]
+__all__ = ["run_dir", "is_done", "is_locked", "ensure", "load_evals", "load_episodes", "load_results", "describe"]
 
 
 def run_dir(config: RunConfig, store: str | os.PathLike[str]) -> Path:
@@ -35,6 +36,20 @@ def is_done(config: RunConfig, store: str | os.PathLike[str]) -> bool:
     return (run_dir(config, store) / "result.json").exists()
 
 
+def is_locked(config: RunConfig, store: str | os.PathLike[str]) -> bool:
+    """True while some process (this sweep's or another's) is training ``config``."""
+    lock = run_dir(config, store) / ".lock"
+    if not lock.exists():
+        return False
+    with open(lock, "a") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(fh, fcntl.LOCK_UN)
+    return False
+
+
 def ensure(
     configs: Sequence[RunConfig],
     store: str | os.PathLike[str],
@@ -43,14 +58,18 @@ def ensure(
 ) -> list[Path]:
     """Train every run of ``configs`` that ``store`` lacks, ``workers`` processes at a time.
 
-    Each run's output goes to ``log_dir/<run_id>.log`` (default: next to the run) rather than to
-    the caller, so notebooks stay clean. Raises ``RuntimeError`` naming the runs that failed.
+    A run that another process is already training (a second sweep, a run started by hand)
+    is waited for and counts against ``workers``, so the machine is never oversubscribed. Each
+    run's output goes to ``log_dir/<run_id>.log`` (default: the store), so notebooks stay clean.
+    Raises ``RuntimeError`` naming the runs that failed.
     """
-    unique = list({c.run_id(): c for c in configs}.values())
-    todo = [c for c in unique if not is_done(c, store)]
-    running: list[tuple[RunConfig, subprocess.Popen[bytes], Path]] = []
+    todo = [c for c in {c.run_id(): c for c in configs}.values() if not is_done(c, store)]
+    running: list[tuple[RunConfig, subprocess.Popen[bytes] | None, Path | None]] = []  # None: another process
     failed: list[str] = []
     while todo or running:
+        for config in [c for c in todo if is_locked(c, store)]:
+            todo.remove(config)
+            running.append((config, None, None))
         while todo and len(running) < workers:
             config = todo.pop(0)
             log = Path(log_dir or store) / f"{config.run_id()}.log"
@@ -58,10 +77,15 @@ def ensure(
             cmd = [sys.executable, "-m", "eecl_lite", "train", *config_to_argv(config), "--out", str(store), "--no-progress"]
             with open(log, "ab") as fh:
                 running.append((config, subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT), log))
-        time.sleep(0.2)
+        time.sleep(0.2 if all(proc is not None for _, proc, _ in running) else 2.0)
         for item in list(running):
             config, proc, log = item
-            if proc.poll() is not None:
+            if proc is None:
+                if not is_locked(config, store):
+                    running.remove(item)
+                    if not is_done(config, store):
+                        todo.insert(0, config)  # the other process stopped early: train it here
+            elif proc.poll() is not None:
                 running.remove(item)
                 if proc.returncode != 0:
                     failed.append(f"{config.run_id()} (exit {proc.returncode}, see {log})")

@@ -348,11 +348,15 @@ def _atomic_write(path: Path, text: str) -> None:
 @contextlib.contextmanager
 def _exclusive(run_dir: Path) -> Iterator[None]:
     """Hold a lock on the run folder so two processes never train the same run."""
-    with open(run_dir / ".lock", "w") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise RuntimeError(f"run {run_dir.name} is being trained by another process") from None
+    with open(run_dir / ".lock", "a") as fh:
+        for attempt in range(10):  # a sweep may be probing the lock for a moment (store.is_locked)
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                time.sleep(0.2)
+        else:
+            raise RuntimeError(f"run {run_dir.name} is being trained by another process")
         yield
 
 

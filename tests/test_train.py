@@ -99,3 +99,22 @@ def test_kill_9_then_resume_gives_the_uninterrupted_logs(tmp_path):
 def test_budget_not_multiple_of_eval_every_still_ends_with_an_evaluation(tmp_path):
     evals = pd.read_csv(train(pendulum(total_steps=500), tmp_path) / "evals.csv")
     assert evals["step"].tolist() == [0, 400, 500]
+
+
+def test_training_does_not_depend_on_the_budget(tmp_path):
+    """The ablations reuse the first steps of longer runs; that is only valid if this holds."""
+    short = pd.read_csv(train(pendulum("eecl", total_steps=400), tmp_path) / "evals.csv")
+    long = pd.read_csv(train(pendulum("eecl", total_steps=800), tmp_path) / "evals.csv")
+    pd.testing.assert_frame_equal(short, long[long["step"] <= 400])
+
+
+def test_ensure_trains_only_what_the_store_lacks(tmp_path):
+    from eecl_lite.store import ensure, is_done, load_evals
+
+    configs = [pendulum(seed=0), pendulum(seed=1)]
+    train(configs[0], tmp_path)
+    stamp = (tmp_path / configs[0].run_id() / "result.json").stat().st_mtime_ns
+    ensure(configs, tmp_path, workers=2)
+    assert all(is_done(c, tmp_path) for c in configs)
+    assert (tmp_path / configs[0].run_id() / "result.json").stat().st_mtime_ns == stamp
+    assert set(load_evals(configs, tmp_path)["seed"]) == {0, 1}
