@@ -59,7 +59,7 @@ smoke-notebooks: $(SMOKE)
 book/_smoke/%.ipynb: book/chapters/%.md eecl_lite/*.py
 	@mkdir -p book/_smoke
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
-	$(VENV)/bin/papermill --log-level WARNING -k python3 -p profile smoke $@.src.ipynb $@
+	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 -p profile smoke $@.src.ipynb $@
 	@rm -f $@.src.ipynb
 
 # -- the book -------------------------------------------------------------------------
@@ -72,7 +72,7 @@ notebooks: $(EXECUTED)
 
 book/%.ipynb: book/chapters/%.md eecl_lite/*.py
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
-	$(VENV)/bin/papermill --log-level WARNING -k python3 -p profile $(PROFILE) $@.src.ipynb $@
+	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 -p profile $(PROFILE) $@.src.ipynb $@
 	@rm -f $@.src.ipynb
 
 _build/.mathjax: | setup
@@ -100,7 +100,7 @@ parity: setup
 # Headless Chromium screenshots of the built pages (for looking at the book, not for CI).
 screenshots:
 	@command -v chromium >/dev/null || apt-get install -y -qq chromium >/dev/null
-	$(PY) benchmarks/screenshots.py
+	$(PY) book/screenshots.py
 
 clean:
 	rm -rf _build book/*.ipynb book/_smoke data/smoke

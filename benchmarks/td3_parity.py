@@ -111,6 +111,11 @@ def main() -> None:
         writer.writeheader()
         writer.writerows(rows)
     out.with_suffix(".tmp").replace(out)
+    import json
+
+    from eecl_lite.train import provenance
+
+    (RESULTS / "td3_parity.json").write_text(json.dumps({**provenance(), "args": vars(args)}, indent=2) + "\n")
     import pandas as pd
 
     df = pd.read_csv(out)

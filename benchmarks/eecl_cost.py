@@ -1,0 +1,171 @@
+"""The cost of EECL's novelty test per environment step, for several exact indexes.
+
+Feeds one stream of states to each index and times ``bonus(state)`` per step, with memories of
+1,000 to 100,000 states, on real Panda Lift states (from random-action rollouts) and on random
+60-D states. Every index must give the bonus sequence of ``eecl_lite.EECL`` exactly; the script
+checks that on the timed stream and stops if one does not.
+
+Indexes:
+* ``eecl_lite`` -- the package's exact scan (float64 filter by one matrix-vector product, exact
+  distances for the few candidates).
+* ``sklearn KDTree, rebuilt`` -- what the authors' code does: a KD-tree rebuilt after every novel state.
+* ``scipy cKDTree, rebuilt`` -- the same with scipy's faster tree.
+* ``brute float64`` -- exact distances to every stored state, no filter.
+
+    python benchmarks/eecl_cost.py [--sizes 1000 10000 100000] [--steps 2000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from eecl_lite.eecl import EECL, exact_distances
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+class Rebuilt:
+    """The rule with a tree rebuilt after each insertion (authors' code: sklearn's KDTree)."""
+
+    def __init__(self, dim: int, threshold: float, max_states: int, tree: str) -> None:
+        self.threshold, self.max_states, self.tree_kind = threshold, max_states, tree
+        self.states: list[np.ndarray] = []
+        self.tree = None
+        self.n = 0
+
+    def _build(self) -> None:
+        data = np.array(self.states)
+        if self.tree_kind == "sklearn":
+            from sklearn.neighbors import KDTree
+
+            self.tree = KDTree(data)
+        else:
+            from scipy.spatial import cKDTree
+
+            self.tree = cKDTree(data)
+
+    def bonus(self, s: np.ndarray) -> float:
+        if self.states:
+            if self.tree_kind == "sklearn":
+                d = self.tree.query(s[None], k=1)[0][0, 0]
+            else:
+                d = self.tree.query(s, k=1)[0]
+            # Trees compute distances their own way; near the threshold, decide with the rule's distance.
+            if abs(d - self.threshold) < 1e-9 * max(1.0, self.threshold):
+                d = exact_distances(np.array(self.states), s).min()
+            if d < self.threshold:
+                return 0.0
+        if len(self.states) == self.max_states:
+            self.states.pop(0)
+        self.states.append(s.copy())
+        self._build()
+        r = 0.75 * 0.997**self.n
+        self.n += 1
+        return r
+
+
+class Brute:
+    """Exact distances to every stored state: the rule, without a filter."""
+
+    def __init__(self, dim: int, threshold: float, max_states: int) -> None:
+        self.threshold, self.max_states = threshold, max_states
+        self.x = np.zeros((max_states, dim))
+        self.size, self.next, self.n = 0, 0, 0
+
+    def bonus(self, s: np.ndarray) -> float:
+        if self.size and exact_distances(self.x[: self.size], s).min() < self.threshold:
+            return 0.0
+        self.x[self.next] = s
+        self.next = (self.next + 1) % self.max_states
+        self.size = min(self.size + 1, self.max_states)
+        r = 0.75 * 0.997**self.n
+        self.n += 1
+        return r
+
+
+def lift_states(n: int, seed: int = 0) -> np.ndarray:
+    from eecl_lite.envs import make_env
+
+    env = make_env("Lift", horizon=200)
+    rng = np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for t in range(n - 1):
+        obs, _, _, truncated, _ = env.step(rng.uniform(-1, 1, 7).astype(np.float32))
+        if truncated:
+            obs, _ = env.reset(seed=seed + t + 1)
+        out.append(obs)
+    return np.asarray(out, dtype=np.float64)
+
+
+def time_index(make, fill: np.ndarray, stream: np.ndarray, budget_s: float) -> tuple[float, list[float]]:
+    index = make()
+    for s in fill:  # fill the memory first (untimed); the cost per step is measured once it is full
+        index.bonus(s)
+    got, start = [], time.perf_counter()
+    for s in stream:
+        got.append(index.bonus(s))
+        if time.perf_counter() - start > budget_s:
+            break
+    return (time.perf_counter() - start) / len(got) * 1e6, got
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 3000, 10_000, 30_000, 100_000])
+    parser.add_argument("--steps", type=int, default=2000, help="timed steps per index and size")
+    parser.add_argument("--lift-states", type=int, default=12_000, help="real Lift states to collect (memories larger than this use random states only)")
+    parser.add_argument("--budget", type=float, default=20.0, help="seconds at most per index and size")
+    args = parser.parse_args()
+    import torch
+
+    torch.set_num_threads(1)
+    rng = np.random.default_rng(0)
+    lift = lift_states(args.lift_states)
+    rows = []
+    for kind in ("lift", "random"):
+        for size in args.sizes:
+            if kind == "lift":
+                if size + args.steps > len(lift):
+                    continue
+                fill, stream = lift[:size], lift[size : size + args.steps]
+            else:
+                data = rng.uniform(-1, 1, size=(size + args.steps, 60))
+                fill, stream = data[:size], data[size:]
+            indexes = {
+                "eecl_lite": lambda: EECL(60, 0.1, 0.75, 0.997, size),
+                "brute float64": lambda: Brute(60, 0.1, size),
+                "scipy cKDTree, rebuilt": lambda: Rebuilt(60, 0.1, size, "scipy"),
+                "sklearn KDTree, rebuilt (authors)": lambda: Rebuilt(60, 0.1, size, "sklearn"),
+            }
+            reference = None
+            for name, make in indexes.items():
+                us, got = time_index(make, fill, stream, args.budget)
+                if reference is None:
+                    reference = got
+                elif got != reference[: len(got)]:
+                    raise SystemExit(f"{name} gave a different bonus sequence from eecl_lite at {size} states ({kind})")
+                novel = float(np.mean(np.asarray(got) > 0))
+                rows.append({"states": kind, "max_states": size, "index": name, "us_per_step": us, "steps_timed": len(got), "novel_fraction": novel})
+                print(f"{kind:6s} {size:>7d} {name:34s} {us:10.1f} us/step  ({len(got)} steps, {novel:.0%} novel)", flush=True)
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    RESULTS.mkdir(exist_ok=True)
+    df.to_csv(RESULTS / "eecl_cost.csv.tmp", index=False)
+    (RESULTS / "eecl_cost.csv.tmp").replace(RESULTS / "eecl_cost.csv")
+    from eecl_lite.train import provenance
+
+    (RESULTS / "eecl_cost.json").write_text(json.dumps(provenance(), indent=2) + "\n")
+    for size, g in df[df["states"] == "lift"].groupby("max_states"):
+        ours = g.set_index("index")["us_per_step"]
+        print(f"lift, {size} states: authors' rebuilt KD-tree / eecl_lite = {ours['sklearn KDTree, rebuilt (authors)'] / ours['eecl_lite']:.0f}x")
+
+
+if __name__ == "__main__":
+    main()

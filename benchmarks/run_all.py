@@ -1,0 +1,10 @@
+"""`make bench`: every benchmark in turn; each writes its CSV to benchmarks/results/."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+for script in ("eecl_cost.py", "td3_parity.py"):
+    print(f"== {script}", flush=True)
+    subprocess.run([sys.executable, str(HERE / script)], check=True)
