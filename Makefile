@@ -4,6 +4,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 PROFILE ?= quick
+# The chapters' own default is the quick profile; only other profiles are injected (and shown).
+BOOK_PARAMS := $(if $(filter quick,$(PROFILE)),,-p profile $(PROFILE))
 # Chapters: MyST notebooks in book/chapters; executed copies go to book/*.ipynb (not committed).
 CHAPTERS := $(sort $(basename $(notdir $(wildcard book/chapters/*.md))))
 EXECUTED := $(addprefix book/,$(addsuffix .ipynb,$(CHAPTERS)))
@@ -72,7 +74,7 @@ notebooks: $(EXECUTED)
 
 book/%.ipynb: book/chapters/%.md eecl_lite/*.py
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
-	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 -p profile $(PROFILE) $@.src.ipynb $@
+	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $(BOOK_PARAMS) $@.src.ipynb $@
 	@rm -f $@.src.ipynb
 
 _build/.mathjax: | setup

@@ -29,7 +29,14 @@ sphinx:
   config:
     # Math renders offline: Debian's MathJax 2 is copied into _static/mathjax by `make book`.
     mathjax_path: "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML"
-    mathjax3_config: null
+    # MyST-NB marks notebook pages tex2jax_ignore and their math "math"; MathJax 2 needs telling.
+    mathjax2_config:
+      tex2jax:
+        processClass: "math|output_area|tex2jax_process|mathjax_process"
+        ignoreClass: "tex2jax_ignore|mathjax_ignore"
+        inlineMath: [["\\(", "\\)"]]
+        displayMath: [["\\[", "\\]"]]
+        processEscapes: true
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true

@@ -27,8 +27,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "_build" / "screenshots")
     parser.add_argument("--pages", nargs="*", default=None, help="chapter names (default: all)")
     parser.add_argument("--height", type=int, default=3000)
+    parser.add_argument("--html", type=Path, default=ROOT / "_build" / "html", help="the built book")
     args = parser.parse_args()
-    html = ROOT / "_build" / "html"
+    html = args.html
     chrome = shutil.which("chromium") or shutil.which("chromium-browser")
     if chrome is None:
         raise SystemExit("chromium not found: apt-get install chromium")

@@ -117,7 +117,7 @@ class RunConfig:
     """Lift only: control frequency in Hz."""
     controller: str = "BASIC"
     """Lift only: robosuite composite controller (BASIC is OSC_POSE arm + gripper, action dim 7)."""
-    checkpoint_every: int = 10_000
+    checkpoint_every: int = 5000
     """Write a resumable checkpoint at the first episode end after every this many steps."""
     td3: TD3Config = field(default_factory=TD3Config)
     """TD3 hyperparameters."""

@@ -118,3 +118,25 @@ def test_ensure_trains_only_what_the_store_lacks(tmp_path):
     assert all(is_done(c, tmp_path) for c in configs)
     assert (tmp_path / configs[0].run_id() / "result.json").stat().st_mtime_ns == stamp
     assert set(load_evals(configs, tmp_path)["seed"]) == {0, 1}
+
+
+@pytest.mark.slow
+def test_lift_run_killed_halfway_resumes_to_the_uninterrupted_logs(tmp_path):
+    """The issue's acceptance check on real robosuite: 3000 steps, kill -9 after 1500, rerun."""
+    config = RunConfig(env="Lift", method="eecl", seed=0, total_steps=3000, eval_every=1000, eval_episodes=1,
+                       horizon=250, checkpoint_every=500)  # fmt: skip
+    reference = train(config, tmp_path / "reference")
+    store = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "eecl_lite", "train", *config_to_argv(config), "--out", str(store), "--no-progress"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    folder = store / config.run_id()
+    deadline = time.time() + 1800
+    while not (folder / "episodes.csv").exists() or len(pd.read_csv(folder / "episodes.csv")) < 6:  # 1500 steps
+        assert proc.poll() is None and time.time() < deadline
+        time.sleep(0.5)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800)
+    for name in ("evals.csv", "episodes.csv"):
+        assert (folder / name).read_bytes() == (reference / name).read_bytes()
+    assert pd.read_csv(folder / "episodes.csv")["episode"].tolist() == list(range(12))
