@@ -19,12 +19,14 @@ is dropped first when the memory is full) and the k-th novel state (k = 0, 1, ..
 ``max_exploration_reward * reward_decay**k``; a state that is not novel earns exactly 0.
 
 The paper keeps a KD-tree and rebuilds it after every insertion (Eq. 4). The test only asks
-*whether any stored state lies closer than the threshold*, so an exact brute-force scan with a
-cheap filter does the same job at a fraction of the cost; see ``NoveltyIndex``.
+*whether any stored state lies closer than the threshold*, so an exact scan with a cheap filter
+(and, for memories of many thousands of states, a hash grid) does the same job at a fraction of
+the cost; see ``NoveltyIndex``.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -45,43 +47,91 @@ def exact_distances(stored: np.ndarray, state: np.ndarray) -> np.ndarray:
 class NoveltyIndex:
     """A FIFO ring of states that answers "is any stored state closer than r?" exactly.
 
-    A fast filter, ``||x||^2 + ||q||^2 - 2 x.q`` from one matrix-vector product, finds the few
-    stored states that could be within ``r`` (allowing for its rounding error); only those are
-    checked with ``exact_distances``. So the answer is the exact rule's answer on every input,
-    while the cost per query is one pass over memory.
+    Two exact filters find the few stored states that could lie within ``r``; only those are
+    checked with ``exact_distances``, so the answer is the rule's on every input:
+
+    * up to ``grid_from`` states, one matrix-vector product gives every squared distance as
+      ``||x||^2 + ||q||^2 - 2 x.q``, with a slack for its rounding error;
+    * beyond that (memories of many thousands of states), a hash grid over the three coordinates
+      that vary most: a state within ``r`` of ``q`` differs from it by less than ``r`` in every
+      coordinate, so it sits in one of the 27 cells around ``q``'s cell. The cost per query then
+      depends on how crowded those cells are, not on the size of the memory.
     """
 
-    def __init__(self, state_dim: int, capacity: int) -> None:
+    grid_from = 4096  # below this, the full scan is cheaper than the grid's bookkeeping
+
+    def __init__(self, state_dim: int, capacity: int, radius: float | None = None) -> None:
         self.state_dim = state_dim
         self.capacity = capacity
+        self.radius = radius  # the grid serves this radius; other radii use the full scan
         self._x = np.zeros((capacity, state_dim), dtype=np.float64)
         self._sq = np.zeros(capacity, dtype=np.float64)  # ||x||^2 of each slot
         self._size = 0
         self._next = 0  # slot the next insertion overwrites (the oldest once full)
+        self._axes: np.ndarray | None = None  # hashed coordinates, once the grid is built
+        self._cells: dict[tuple[int, ...], deque[int]] = {}
+        self._slot_cell: list[tuple[int, ...] | None] = []
 
     def __len__(self) -> int:
         return self._size
 
     def add(self, state: np.ndarray) -> None:
         """Store ``state``, dropping the oldest stored state first when full."""
-        self._x[self._next] = state
-        self._sq[self._next] = float(state @ state)
-        self._next = (self._next + 1) % self.capacity
+        slot = self._next
+        if self._axes is not None:
+            if self._size == self.capacity:  # the slot's state is the oldest, so first in its cell
+                old = self._slot_cell[slot]
+                self._cells[old].popleft()
+                if not self._cells[old]:
+                    del self._cells[old]
+            key = self._cell(state)
+            self._cells.setdefault(key, deque()).append(slot)
+            self._slot_cell[slot] = key
+        self._x[slot] = state
+        self._sq[slot] = float(state @ state)
+        self._next = (slot + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
+        if self._axes is None and self._size == self.grid_from and self.radius and self.capacity > self.grid_from:
+            self._build_grid()
 
     def any_within(self, state: np.ndarray, radius: float) -> bool:
         """True when some stored state has exact distance ``< radius`` to ``state``."""
-        if self._size == 0:
+        if self._size == 0 or radius <= 0:
             return False
-        x, sq = self._x[: self._size], self._sq[: self._size]
-        q_sq = float(state @ state)
-        approx = sq - 2.0 * (x @ state) + q_sq
-        # Rounding error of the expansion is bounded by a few ulps of the magnitudes involved.
-        slack = 1e-12 * (sq + q_sq) + 1e-300
-        candidates = np.flatnonzero(approx < radius * radius + slack)
+        if self._axes is not None and radius == self.radius:
+            candidates = self._grid_candidates(state)
+        else:
+            x, sq = self._x[: self._size], self._sq[: self._size]
+            q_sq = float(state @ state)
+            approx = sq - 2.0 * (x @ state) + q_sq
+            # Rounding error of the expansion is bounded by a few ulps of the magnitudes involved.
+            candidates = np.flatnonzero(approx < radius * radius + 1e-12 * (sq + q_sq) + 1e-300)
         if candidates.size == 0:
             return False
-        return bool(np.any(exact_distances(x[candidates], state) < radius))
+        return bool(np.any(exact_distances(self._x[candidates], state) < radius))
+
+    # -- the hash grid ------------------------------------------------------------------
+    def _build_grid(self) -> None:
+        self._axes = np.argsort(self._x[: self._size].std(axis=0))[-3:]
+        # Cells slightly wider than r: a state whose rounded distance is < r cannot differ by
+        # r or more in a coordinate, even allowing for the rounding of that distance.
+        self._cell_size = self.radius * (1 + 1e-9)
+        self._slot_cell = [None] * self.capacity
+        for slot in (np.arange(self._size) + (self._next if self._size == self.capacity else 0)) % self.capacity:
+            key = self._cell(self._x[slot])
+            self._cells.setdefault(key, deque()).append(int(slot))
+            self._slot_cell[slot] = key
+
+    def _cell(self, state: np.ndarray) -> tuple[int, ...]:
+        return tuple(np.floor(state[self._axes] / self._cell_size).astype(np.int64).tolist())
+
+    def _grid_candidates(self, state: np.ndarray) -> np.ndarray:
+        i, j, k = self._cell(state)
+        cells = self._cells
+        found = [cells[c] for c in ((i + a, j + b, k + d) for a in (-1, 0, 1) for b in (-1, 0, 1) for d in (-1, 0, 1)) if c in cells]
+        if not found:
+            return np.empty(0, dtype=np.int64)
+        return np.fromiter((slot for cell in found for slot in cell), dtype=np.int64)
 
     def ordered(self) -> np.ndarray:
         """The stored states, oldest first (a copy)."""
@@ -91,8 +141,8 @@ class NoveltyIndex:
 
     def load(self, states: np.ndarray) -> None:
         """Replace the contents by ``states`` (oldest first), as ``ordered`` returned them."""
-        self._size = 0
-        self._next = 0
+        self._size, self._next, self._axes = 0, 0, None
+        self._cells, self._slot_cell = {}, []
         for s in states:
             self.add(s)
 
@@ -132,7 +182,7 @@ class EECL:
         self.reward_decay = float(reward_decay)
         self.max_states = int(max_states)
         self.n_novel = 0
-        self._index = NoveltyIndex(self.state_dim, self.max_states)
+        self._index = NoveltyIndex(self.state_dim, self.max_states, radius=self.threshold)
 
     def __len__(self) -> int:
         return len(self._index)

@@ -136,3 +136,17 @@ def test_wrong_state_shape_or_nan_is_rejected():
 
 def test_exact_distances_is_euclidean():
     np.testing.assert_allclose(exact_distances(np.array([[3.0, 4.0], [0.0, 0.0]]), np.zeros(2)), [5.0, 0.0])
+
+
+@pytest.mark.parametrize("dim,threshold,scale", [(60, 0.1, 0.05), (60, 2.0, 1.0), (4, 0.3, 0.5)])
+def test_large_memory_hash_grid_matches_brute_force(dim, threshold, scale):
+    """Past NoveltyIndex.grid_from states the index switches to its hash grid; still exact."""
+    rng = np.random.default_rng(7)
+    walk = np.cumsum(rng.normal(scale=scale, size=(5000, dim)), axis=0)
+    stream = np.concatenate([walk, walk[rng.integers(0, 5000, 1000)] + rng.normal(scale=threshold / 2, size=(1000, dim))])
+    m = EECL(dim, threshold=threshold, max_states=4500)
+    got = [m.bonus(s) for s in stream]
+    assert m._index._axes is not None  # the grid was in use
+    want, n, memory = brute_force_bonuses(stream, threshold, 0.75, 0.997, 4500)
+    assert got == want and m.n_novel == n
+    np.testing.assert_array_equal(m.states, np.array(memory))
