@@ -17,6 +17,11 @@ Indexes:
 
 from __future__ import annotations
 
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one BLAS thread, as in training processes (before numpy loads)
+
 import argparse
 import json
 import time

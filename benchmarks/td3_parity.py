@@ -13,6 +13,11 @@ Both are evaluated by the same function on the same seeded evaluation episodes.
 
 from __future__ import annotations
 
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one BLAS thread, as in training processes (before numpy loads)
+
 import argparse
 import csv
 import multiprocessing as mp
