@@ -16,6 +16,8 @@ from eecl_lite.config import METHODS, ConfigError, EECLConfig, RunConfig, TD3Con
 __all__ = ["main", "build_parser", "config_from_args", "config_to_argv"]
 
 _PARSERS: dict[str, Any] = {"int": int, "float": float, "str": str}
+#: Exit status of ``train`` when another process is training the same run (EX_TEMPFAIL).
+EXIT_LOCKED = 75
 
 
 def _add_fields(group: argparse._ArgumentGroup, cls: type, skip: tuple[str, ...] = ()) -> None:
@@ -103,8 +105,13 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(args.torch_threads)
         from eecl_lite.train import train
 
+        from eecl_lite.train import RunLocked
+
         try:
             run_dir = train(config, args.out, progress=args.progress)
+        except RunLocked as err:
+            print(f"{err}; not starting a second copy", file=sys.stderr)
+            return EXIT_LOCKED
         except ConfigError as err:
             parser._subparsers._group_actions[0].choices['train'].error(str(err))
         print(run_dir)

@@ -26,6 +26,7 @@ the cost; see ``NoveltyIndex``.
 
 from __future__ import annotations
 
+import itertools
 from collections import deque
 from typing import Any
 
@@ -54,7 +55,8 @@ class NoveltyIndex:
       ``||x||^2 + ||q||^2 - 2 x.q``, with a slack for its rounding error;
     * beyond that (memories of many thousands of states), a hash grid over the three coordinates
       that vary most: a state within ``r`` of ``q`` differs from it by less than ``r`` in every
-      coordinate, so it sits in one of the 27 cells around ``q``'s cell. The cost per query then
+      coordinate, so it sits in one of the 27 cells around ``q``'s cell (cells are ``r`` wide; the
+      margin for rounding assumes coordinates below about 1e6 times ``r`` in magnitude). The cost per query then
       depends on how crowded those cells are, not on the size of the memory.
     """
 
@@ -68,6 +70,8 @@ class NoveltyIndex:
         self._sq = np.zeros(capacity, dtype=np.float64)  # ||x||^2 of each slot
         self._size = 0
         self._next = 0  # slot the next insertion overwrites (the oldest once full)
+        # Relative rounding error of the expansion: a few ulps per term of the dot products.
+        self._slack = max(1e-12, 8 * state_dim * np.finfo(np.float64).eps)
         self._axes: np.ndarray | None = None  # hashed coordinates, once the grid is built
         self._cells: dict[tuple[int, ...], deque[int]] = {}
         self._slot_cell: list[tuple[int, ...] | None] = []
@@ -105,14 +109,15 @@ class NoveltyIndex:
             q_sq = float(state @ state)
             approx = sq - 2.0 * (x @ state) + q_sq
             # Rounding error of the expansion is bounded by a few ulps of the magnitudes involved.
-            candidates = np.flatnonzero(approx < radius * radius + 1e-12 * (sq + q_sq) + 1e-300)
+            candidates = np.flatnonzero(approx < radius * radius + self._slack * (sq + q_sq) + 1e-300)
         if candidates.size == 0:
             return False
         return bool(np.any(exact_distances(self._x[candidates], state) < radius))
 
     # -- the hash grid ------------------------------------------------------------------
     def _build_grid(self) -> None:
-        self._axes = np.argsort(self._x[: self._size].std(axis=0))[-3:]
+        self._axes = np.argsort(self._x[: self._size].std(axis=0))[-min(3, self.state_dim) :]
+        self._offsets = list(itertools.product((-1, 0, 1), repeat=len(self._axes)))
         # Cells slightly wider than r: a state whose rounded distance is < r cannot differ by
         # r or more in a coordinate, even allowing for the rounding of that distance.
         self._cell_size = self.radius * (1 + 1e-9)
@@ -126,9 +131,9 @@ class NoveltyIndex:
         return tuple(np.floor(state[self._axes] / self._cell_size).astype(np.int64).tolist())
 
     def _grid_candidates(self, state: np.ndarray) -> np.ndarray:
-        i, j, k = self._cell(state)
+        home = self._cell(state)
         cells = self._cells
-        found = [cells[c] for c in ((i + a, j + b, k + d) for a in (-1, 0, 1) for b in (-1, 0, 1) for d in (-1, 0, 1)) if c in cells]
+        found = [cells[c] for c in (tuple(h + o for h, o in zip(home, off)) for off in self._offsets) if c in cells]
         if not found:
             return np.empty(0, dtype=np.int64)
         return np.fromiter((slot for cell in found for slot in cell), dtype=np.int64)

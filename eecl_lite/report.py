@@ -3,7 +3,7 @@
 Each run contributes one number per metric (seeds are the unit of replication, never
 evaluation episodes), and a comparison reports the difference of means with a bootstrap 95%
 confidence interval and Welch's t-test. With three seeds an interval is wide; the verdict says
-"no detectable difference" whenever the interval contains zero.
+"no detectable difference" unless the interval excludes zero and Welch's p is below 0.05.
 """
 
 from __future__ import annotations
@@ -59,7 +59,8 @@ def compare(a: np.ndarray, b: np.ndarray, n_boot: int = 10_000, seed: int = 0) -
 
 
 def verdict(result: dict[str, float], what: str, metric: str = "final return") -> str:
-    """A plain sentence for a ``compare`` result."""
+    """A plain sentence for a ``compare`` result: a difference counts as detected only when the
+    bootstrap interval excludes 0 *and* Welch's test gives p < 0.05."""
     d, lo, hi, p = result["diff"], result["ci_low"], result["ci_high"], result["p_welch"]
     n = f"{result['n_b']:.0f} vs {result['n_a']:.0f} seeds"
     if np.isnan(lo):
@@ -67,6 +68,9 @@ def verdict(result: dict[str, float], what: str, metric: str = "final return") -
     ci = f"95% bootstrap CI [{lo:.3g}, {hi:.3g}]"
     if lo <= 0 <= hi:
         return f"{what}: no detectable difference in {metric} ({d:+.3g}; {ci} contains 0; Welch p = {p:.2f}; {n})."
+    if not p < 0.05:  # a percentile bootstrap over 3 seeds is too optimistic to stand alone
+        return (f"{what}: no detectable difference in {metric} ({d:+.3g}; {ci} excludes 0, but Welch p = {p:.2f}; "
+                f"{n}: with so few seeds the bootstrap interval is too narrow to trust on its own).")  # fmt: skip
     direction = "higher" if d > 0 else "lower"
     return (f"{what}: {metric} is {direction} by {abs(d):.3g} ({ci}; Welch p = {p:.2f}; {n}). "
             "With this few seeds, treat it as a lead to test with more seeds, not a settled result.")  # fmt: skip

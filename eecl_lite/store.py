@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from eecl_lite.cli import config_to_argv
+from eecl_lite.cli import EXIT_LOCKED, config_to_argv
 from eecl_lite.config import RunConfig
 
 __all__ = ["run_dir", "is_done", "is_locked", "ensure", "load_evals", "load_episodes", "load_results", "describe"]
@@ -87,7 +87,9 @@ def ensure(
                         todo.insert(0, config)  # the other process stopped early: train it here
             elif proc.poll() is not None:
                 running.remove(item)
-                if proc.returncode != 0:
+                if proc.returncode == EXIT_LOCKED:  # another process got there first: wait for it
+                    running.append((config, None, None))
+                elif proc.returncode != 0:
                     failed.append(f"{config.run_id()} (exit {proc.returncode}, see {log})")
     if failed:
         raise RuntimeError("runs failed: " + "; ".join(failed))

@@ -40,13 +40,13 @@ import numpy as np
 import torch
 
 from eecl_lite.cli import config_to_argv
-from eecl_lite.config import RunConfig
+from eecl_lite.config import ConfigError, RunConfig
 from eecl_lite.eecl import EECL
 from eecl_lite.envs import make_env
 from eecl_lite.replay_buffer import ReplayBuffer
 from eecl_lite.td3 import TD3
 
-__all__ = ["train", "evaluate", "episode_seed", "EVAL_COLUMNS", "EPISODE_COLUMNS", "AUTHORS_SECOND_MODULE", "provenance"]
+__all__ = ["train", "evaluate", "RunLocked", "episode_seed", "EVAL_COLUMNS", "EPISODE_COLUMNS", "AUTHORS_SECOND_MODULE", "provenance"]
 
 EVAL_COLUMNS = ["step", "return_mean", "return_std", "success_rate", "length_mean"]
 EPISODE_COLUMNS = [
@@ -58,6 +58,10 @@ EPISODE_COLUMNS = [
 #: The second EECL module that the authors' ``main.py`` builds (r_max, decay).
 AUTHORS_SECOND_MODULE = {"max_exploration_reward": 0.5, "reward_decay": 0.999}
 TIMERS = ("env", "act", "sample", "update", "eecl", "eval")
+
+
+class RunLocked(RuntimeError):
+    """Another process holds the run's lock (it is training that run now)."""
 
 
 def episode_seed(base: int, episode: int) -> int:
@@ -248,12 +252,15 @@ class _Run:
         }  # fmt: skip
         _write_csv(self.run_dir / "episodes.csv", self.episodes, EPISODE_COLUMNS)
         _write_csv(self.run_dir / "evals.csv", self.evals, EVAL_COLUMNS)
-        tmp = self.run_dir / "checkpoint.pt.tmp"
-        torch.save(state, tmp)
-        os.replace(tmp, self.run_dir / "checkpoint.pt")
+        _torch_save_atomic(state, self.run_dir / "checkpoint.pt")
         self.last_checkpoint = self.t
 
     def _load(self, path: Path) -> None:
+        started = json.loads((self.run_dir / "config.json").read_text())["provenance"]["torch_threads"]
+        if started != torch.get_num_threads():
+            # Float reductions depend on the thread count; a resumed run must continue bit for bit.
+            raise ConfigError(f"torch_threads: run {self.run_dir.name} was started with {started} torch thread(s); "
+                              f"resume it with --torch-threads {started}, not {torch.get_num_threads()}")  # fmt: skip
         state = torch.load(path, weights_only=False)
         self.t, self.episode, self.wall = state["t"], state["episode"], state["wall"]
         self.timers.update(state["timers"])
@@ -272,9 +279,7 @@ class _Run:
     def _finish(self, wall: float) -> None:
         _write_csv(self.run_dir / "episodes.csv", self.episodes, EPISODE_COLUMNS)
         _write_csv(self.run_dir / "evals.csv", self.evals, EVAL_COLUMNS)
-        tmp = self.run_dir / "policy.pt.tmp"
-        torch.save(self.agent.actor.state_dict(), tmp)
-        os.replace(tmp, self.run_dir / "policy.pt")
+        _torch_save_atomic(self.agent.actor.state_dict(), self.run_dir / "policy.pt")
         last = self.evals[-1]
         _write_json(self.run_dir / "result.json", {
             "run_id": self.config.run_id(), "steps": self.t, "episodes": self.episode,
@@ -341,8 +346,28 @@ def _write_json(path: Path, obj: Any) -> None:
 def _atomic_write(path: Path, text: str) -> None:
     """Write to a temporary file and rename it over ``path``: readers never see half a file."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
+    with open(tmp, "w") as fh:
+        fh.write(text)
+    _commit(tmp, path)
+
+
+def _torch_save_atomic(obj: Any, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        torch.save(obj, fh)
+    _commit(tmp, path)
+
+
+def _commit(tmp: Path, path: Path) -> None:
+    """fsync ``tmp``, rename it over ``path``, fsync the folder: the rename survives a crash."""
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
     os.replace(tmp, path)
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 @contextlib.contextmanager
@@ -356,7 +381,7 @@ def _exclusive(run_dir: Path) -> Iterator[None]:
             except BlockingIOError:
                 time.sleep(0.2)
         else:
-            raise RuntimeError(f"run {run_dir.name} is being trained by another process")
+            raise RunLocked(f"run {run_dir.name} is being trained by another process")
         yield
 
 

@@ -150,3 +150,15 @@ def test_large_memory_hash_grid_matches_brute_force(dim, threshold, scale):
     want, n, memory = brute_force_bonuses(stream, threshold, 0.75, 0.997, 4500)
     assert got == want and m.n_novel == n
     np.testing.assert_array_equal(m.states, np.array(memory))
+
+
+def test_grid_state_survives_a_state_dict_round_trip_and_low_dimensions():
+    rng = np.random.default_rng(3)
+    stream = np.cumsum(rng.normal(scale=1.0, size=(6000, 2)), axis=0)  # 2-D: fewer than 3 hashed axes
+    a = EECL(2, threshold=0.05, max_states=5000)
+    for s in stream[:5000]:
+        a.bonus(s)
+    assert a._index._axes is not None
+    b = EECL(2, threshold=0.05, max_states=5000)
+    b.load_state_dict(a.state_dict())
+    assert [a.bonus(s) for s in stream[5000:]] == [b.bonus(s) for s in stream[5000:]]

@@ -38,13 +38,14 @@ def tiny_batch(n=6):
     return Batch(f(n, 3), f(n, 2).clamp(-1, 1), f(n, 1), f(n, 3), not_done)
 
 
-def test_target_is_clipped_double_q_with_clipped_smoothing_noise():
-    agent, batch = tiny_agent(), tiny_batch()
+@pytest.mark.parametrize("sigma,c", [(0.2, 0.5), (1.0, 0.1)])  # the second clips nearly every draw
+def test_target_is_clipped_double_q_with_clipped_smoothing_noise(sigma, c):
+    agent, batch = tiny_agent(policy_noise=sigma, noise_clip=c), tiny_batch()
     torch.manual_seed(123)
     y = agent.target_q(batch).double().numpy()
     torch.manual_seed(123)
     eps = torch.randn_like(batch.action).double().numpy()
-    noise = np.clip(eps * 0.2, -0.5, 0.5) * (HIGH - LOW) / 2
+    noise = np.clip(eps * sigma, -c, c) * (HIGH - LOW) / 2
     s2 = batch.next_state.double().numpy()
     a2 = np.clip(np_actor(agent.actor_target, s2) + noise, LOW, HIGH)
     sa2 = np.concatenate([s2, a2], axis=1)
@@ -94,6 +95,7 @@ def test_actor_and_targets_move_only_every_policy_freq_updates():
     losses = agent.update(batch)
     assert set(losses) == {"critic_loss", "actor_loss"}
     assert not same(params(agent.actor), actor0) and not same(params(agent.actor_target), actor_t0)
+    assert not same(params(agent.critic_target), critic_t0)
 
 
 def test_soft_update_is_polyak_averaging_with_tau():

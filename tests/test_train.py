@@ -140,3 +140,69 @@ def test_lift_run_killed_halfway_resumes_to_the_uninterrupted_logs(tmp_path):
     for name in ("evals.csv", "episodes.csv"):
         assert (folder / name).read_bytes() == (reference / name).read_bytes()
     assert pd.read_csv(folder / "episodes.csv")["episode"].tolist() == list(range(12))
+
+
+class Recorder:
+    """Wraps make_env and ReplayBuffer.add to see exactly what the loop observes and stores."""
+
+    def __init__(self, monkeypatch):
+        import eecl_lite.train as train_module
+        from eecl_lite.envs import make_env
+        from eecl_lite.replay_buffer import ReplayBuffer
+
+        self.observed, self.stored, self.envs = [], [], 0
+        recorder = self
+
+        def recording_env(*args, **kwargs):
+            env = make_env(*args, **kwargs)
+            recorder.envs += 1
+            if recorder.envs % 2 == 0:
+                return env  # the evaluation environment is not recorded
+
+            class Recording(type(env)):
+                pass
+
+            reset, step = env.reset, env.step
+
+            def rec_reset(**kw):
+                obs, info = reset(**kw)
+                recorder.observed.append(("reset", obs.copy(), 0.0))
+                return obs, info
+
+            def rec_step(action):
+                out = step(action)
+                recorder.observed.append(("step", out[0].copy(), float(out[1])))
+                return out
+
+            env.reset, env.step = rec_reset, rec_step
+            return env
+
+        add = ReplayBuffer.add
+
+        def rec_add(buffer, state, action, reward, next_state, terminated):
+            recorder.stored.append((np.array(state), float(reward), np.array(next_state), bool(terminated)))
+            return add(buffer, state, action, reward, next_state, terminated)
+
+        monkeypatch.setattr(train_module, "make_env", recording_env)
+        monkeypatch.setattr(ReplayBuffer, "add", rec_add)
+
+
+@pytest.mark.parametrize("method", ["eecl", "eecl-authors-code"])
+def test_stored_reward_is_env_reward_plus_the_bonus_of_the_right_state(tmp_path, monkeypatch, method):
+    from eecl_lite import EECL
+
+    rec = Recorder(monkeypatch)
+    config = pendulum(method, total_steps=400, threshold=0.5)  # selective: some states are not novel
+    train(config, tmp_path)
+    modules = [EECL(3, 0.5, 0.75, 0.997, 1000)] + ([EECL(3, 0.5, 0.5, 0.999, 1000)] if method != "eecl" else [])
+    steps = [(obs, r) for kind, obs, r in rec.observed if kind == "step"]
+    states = [obs for kind, obs, _ in rec.observed]  # s_0, s_1, ... with resets in between
+    current = [states[i - 1] for i, (kind, _, _) in enumerate(rec.observed) if kind == "step"]  # the s of each step
+    assert len(rec.stored) == len(steps) == 400
+    for (s, stored_r, s2, terminated), (obs, r), s_before in zip(rec.stored, steps, current):
+        probe = obs if method == "eecl" else s_before  # the paper scores s', the authors' code s
+        np.testing.assert_array_equal(s2, obs)
+        np.testing.assert_array_equal(s, s_before)
+        assert stored_r == pytest.approx(r + sum(m.bonus(probe) for m in modules), abs=1e-5)
+        assert not terminated  # Pendulum only truncates: the target must keep bootstrapping
+    assert 0 < sum(m.n_novel for m in modules[:1]) < 400
