@@ -72,7 +72,8 @@ book: setup notebooks _build/.mathjax
 
 notebooks: $(EXECUTED)
 
-book/%.ipynb: book/chapters/%.md eecl_lite/*.py
+# An executed chapter is stale when its source, the package or the store's finished runs change.
+book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.json)
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
 	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $(BOOK_PARAMS) $@.src.ipynb $@
 	@rm -f $@.src.ipynb
