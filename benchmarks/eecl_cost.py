@@ -143,10 +143,10 @@ def main() -> None:
                 data = rng.uniform(-1, 1, size=(size + args.steps, 60))
                 fill, stream = data[:size], data[size:]
             indexes = {
-                "eecl_lite": lambda: EECL(60, 0.1, 0.75, 0.997, size),
-                "brute float64": lambda: Brute(60, 0.1, size),
-                "scipy cKDTree, rebuilt": lambda: Rebuilt(60, 0.1, size, "scipy"),
-                "sklearn KDTree, rebuilt (authors)": lambda: Rebuilt(60, 0.1, size, "sklearn"),
+                "eecl_lite": lambda n=size: EECL(60, 0.1, 0.75, 0.997, n),
+                "brute float64": lambda n=size: Brute(60, 0.1, n),
+                "scipy cKDTree, rebuilt": lambda n=size: Rebuilt(60, 0.1, n, "scipy"),
+                "sklearn KDTree, rebuilt (authors)": lambda n=size: Rebuilt(60, 0.1, n, "sklearn"),
             }
             reference = None
             for name, make in indexes.items():

@@ -71,7 +71,6 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
 
     env = make_env(env_id, **env_kwargs)
     n_actions = env.action_space.shape[0]
-    half = (env.action_space.high - env.action_space.low) / 2
     # SB3 adds action noise in its [-1, 1]-scaled action space, so sigma 0.1 there is 0.1 * half-range.
     model = SB3TD3(
         "MlpPolicy", env, learning_rate=1e-3, buffer_size=1_000_000, learning_starts=1000, batch_size=128,
@@ -79,7 +78,6 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
         target_noise_clip=0.5, action_noise=NormalActionNoise(np.zeros(n_actions), 0.1 * np.ones(n_actions)),
         policy_kwargs={"net_arch": [400, 300]}, seed=seed, device="cpu", verbose=0,
     )  # fmt: skip
-    del half
 
     class Actor:  # the interface evaluate() needs
         @staticmethod

@@ -157,9 +157,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     ensure(configs + td3, store)
     # Runs longer than the ablation budget are cut there: their first steps are the shorter run.
     steps = budget(profile)
-    evals = load_evals(configs, store).query("step <= @steps")
-    td3_evals = load_evals(td3, store).query("step <= @steps")
-    episodes = load_episodes(configs, store).query("step <= @steps")
+    evals, td3_evals, episodes = (df[df["step"] <= steps] for df in (load_evals(configs, store), load_evals(td3, store), load_episodes(configs, store)))
     runs, td3_runs = per_run(evals, [knob]), per_run(td3_evals, [])
     table = summary_table(runs, [knob])
     rows = []

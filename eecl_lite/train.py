@@ -374,7 +374,7 @@ def _commit(tmp: Path, path: Path) -> None:
 def _exclusive(run_dir: Path) -> Iterator[None]:
     """Hold a lock on the run folder so two processes never train the same run."""
     with open(run_dir / ".lock", "a") as fh:
-        for attempt in range(10):  # a sweep may be probing the lock for a moment (store.is_locked)
+        for _ in range(10):  # a sweep may be probing the lock for a moment (store.is_locked)
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 break
