@@ -69,3 +69,16 @@ def test_smoke_training_on_lift_writes_a_complete_run(tmp_path):
     episodes = pd.read_csv(folder / "episodes.csv")
     assert evals["step"].tolist() == [0, 150, 300] and evals["length_mean"].eq(100).all()
     assert len(episodes) == 3 and (episodes["bonus_sum"] > 0).all() and episodes["n_novel"].is_monotonic_increasing
+
+
+def test_lift_reset_depends_on_history_only_in_the_cube_height(lift):
+    """A known robosuite limitation the resume guarantee has to live with (hard_reset=False)."""
+    fresh = make_env("Lift", horizon=20)
+    a, _ = fresh.reset(seed=5)
+    lift.reset(seed=1)
+    for _ in range(20):
+        lift.step(np.ones(7, dtype=np.float32))
+    b, _ = lift.reset(seed=5)
+    diff = np.abs(a - b)
+    assert diff.max() < 1e-3  # the same episode start up to a small trace
+    assert set(np.flatnonzero(diff > 0)) <= {2, 9}  # cube z and gripper-to-cube z only

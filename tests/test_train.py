@@ -121,25 +121,32 @@ def test_ensure_trains_only_what_the_store_lacks(tmp_path):
 
 
 @pytest.mark.slow
-def test_lift_run_killed_halfway_resumes_to_the_uninterrupted_logs(tmp_path):
-    """The issue's acceptance check on real robosuite: 3000 steps, kill -9 after 1500, rerun."""
+def test_lift_run_killed_halfway_resumes_with_complete_non_duplicated_logs(tmp_path):
+    """The issue's acceptance check on real robosuite: 3000 steps, kill -9 after 1500, rerun.
+
+    Unlike Pendulum, the resumed Lift run is not bit-identical to an uninterrupted one: with
+    ``hard_reset=False`` robosuite's reset leaves a trace of earlier episodes in the cube's
+    initial height (~1e-4, see test_lift_reset_depends_on_history), and a resumed run starts
+    from fresh environments.
+    """
     config = RunConfig(env="Lift", method="eecl", seed=0, total_steps=3000, eval_every=1000, eval_episodes=1,
                        horizon=250, checkpoint_every=500)  # fmt: skip
-    reference = train(config, tmp_path / "reference")
     store = tmp_path / "killed"
     cmd = [sys.executable, "-m", "eecl_lite", "train", *config_to_argv(config), "--out", str(store), "--no-progress"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     folder = store / config.run_id()
     deadline = time.time() + 1800
-    while not (folder / "episodes.csv").exists() or len(pd.read_csv(folder / "episodes.csv")) < 6:  # 1500 steps
+    while not (folder / "checkpoint.pt").exists() or len(pd.read_csv(folder / "episodes.csv")) < 6:  # 1500 steps
         assert proc.poll() is None and time.time() < deadline
         time.sleep(0.5)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    assert not (folder / "result.json").exists()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=1800)
-    for name in ("evals.csv", "episodes.csv"):
-        assert (folder / name).read_bytes() == (reference / name).read_bytes()
-    assert pd.read_csv(folder / "episodes.csv")["episode"].tolist() == list(range(12))
+    episodes, evals = pd.read_csv(folder / "episodes.csv"), pd.read_csv(folder / "evals.csv")
+    assert episodes["episode"].tolist() == list(range(12)) and episodes["step"].tolist() == list(range(250, 3001, 250))
+    assert evals["step"].tolist() == [0, 1000, 2000, 3000]
+    assert episodes["n_novel"].is_monotonic_increasing and (folder / "result.json").exists()
 
 
 class Recorder:
