@@ -43,6 +43,14 @@ class Rebuilt:
         self.tree = None
         self.n = 0
 
+    def fill(self, states: np.ndarray) -> None:
+        """Reach the rule's memory after ``states`` without a rebuild per state (untimed)."""
+        rule = EECL(states.shape[1], self.threshold, 0.75, 0.997, self.max_states)
+        for s in states:
+            rule.bonus(s)
+        self.states, self.n = list(rule.states), rule.n_novel
+        self._build()
+
     def _build(self) -> None:
         data = np.array(self.states)
         if self.tree_kind == "sklearn":
@@ -82,6 +90,14 @@ class Brute:
         self.x = np.zeros((max_states, dim))
         self.size, self.next, self.n = 0, 0, 0
 
+    def fill(self, states: np.ndarray) -> None:
+        rule = EECL(states.shape[1], self.threshold, 0.75, 0.997, self.max_states)
+        for s in states:
+            rule.bonus(s)
+        stored = rule.states
+        self.x[: len(stored)] = stored
+        self.size, self.next, self.n = len(stored), len(stored) % self.max_states, rule.n_novel
+
     def bonus(self, s: np.ndarray) -> float:
         if self.size and exact_distances(self.x[: self.size], s).min() < self.threshold:
             return 0.0
@@ -110,8 +126,11 @@ def lift_states(n: int, seed: int = 0) -> np.ndarray:
 
 def time_index(make, fill: np.ndarray, stream: np.ndarray, budget_s: float) -> tuple[float, list[float]]:
     index = make()
-    for s in fill:  # fill the memory first (untimed); the cost per step is measured once it is full
-        index.bonus(s)
+    if hasattr(index, "fill"):  # fill the memory first (untimed); the cost is measured once it is full
+        index.fill(fill)
+    else:
+        for s in fill:
+            index.bonus(s)
     got, start = [], time.perf_counter()
     for s in stream:
         got.append(index.bonus(s))
