@@ -24,6 +24,7 @@ help:
 	@echo "make sweep      train every run of PROFILE (default quick) in the background-safe, resumable way"
 	@echo "make bench      the performance benchmarks (benchmarks/*.py), CSVs into benchmarks/results"
 	@echo "make parity     our TD3 against Stable-Baselines3's on Pendulum-v1 and Lift"
+	@echo "make screenshots  headless-Chromium screenshots of the built pages into _build/screenshots"
 
 # -- environment ----------------------------------------------------------------------
 setup: $(VENV)/.installed system-deps
