@@ -100,7 +100,7 @@ def _config_columns(config: RunConfig) -> dict[str, object]:
     """Flat description of a run for tables: run fields plus TD3/EECL fields by their own names."""
     d = config.to_dict()
     flat = {k: v for k, v in d.items() if k not in ("td3", "eecl")}
-    flat.update({k: v for k, v in d["eecl"].items()})
+    flat.update(d["eecl"])
     flat["run_id"] = config.run_id()
     return flat
 

@@ -96,7 +96,7 @@ class TD3:
         self.critic_target = copy.deepcopy(self.critic)
         for p in [*self.actor_target.parameters(), *self.critic_target.parameters()]:
             p.requires_grad_(False)
-        # fused=True: the same Adam arithmetic in one kernel per step (measured ~15% off an update).
+        # fused=True: the same Adam arithmetic in one kernel per step (~4% off an update, benchmarks/update_time.py).
         self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, fused=True)
         # AdamW treats each parameter separately, so one optimiser over both critics is the same
         # as one per critic (as the authors' code has it).
