@@ -3,8 +3,13 @@
 ``make_env`` returns a ``gymnasium.Env`` whose ``step`` gives the 5-tuple
 ``(obs, reward, terminated, truncated, info)``. For Lift the horizon is a ``TimeLimit``
 truncation (robosuite's own ``done`` at the horizon is switched off), so the learner never mistakes
-running out of time for a terminal state. ``reset(seed=k)`` makes the initial state a function
-of ``k`` alone: robosuite's internal random generator is reseeded in place.
+running out of time for a terminal state.
+
+Two seeds make a Lift run reproducible. ``make_env(seed=...)`` fixes what robosuite draws once,
+when the model is built: the cube's edge (uniform in 4.0–4.4 cm), which stays for the env's life
+because ``hard_reset=False`` never rebuilds the model. ``reset(seed=k)`` then makes the episode's
+start (cube placement, robot joint noise) a function of ``k`` alone: robosuite's generator is
+reseeded in place.
 """
 
 from __future__ import annotations
@@ -82,6 +87,7 @@ def make_env(
     control_freq: int = 20,
     controller: str = "BASIC",
     render_size: int | None = None,
+    seed: int = 0,
 ) -> gym.Env:
     """Build an environment.
 
@@ -92,6 +98,8 @@ def make_env(
     :param controller: Lift: robosuite composite controller name (BASIC = OSC_POSE + gripper).
     :param render_size: Lift: if set, an offscreen renderer of this many pixels square, for
         ``env.render()`` frames from the front camera (needs ``MUJOCO_GL=egl`` or ``osmesa``).
+    :param seed: Lift: seeds robosuite's generator at construction, which draws the cube's size.
+        Without it robosuite draws from fresh OS entropy, and a resumed run would get another cube.
     """
     check_env_id(env_id)
     if env_id != "Lift":
@@ -124,6 +132,7 @@ def make_env(
         camera_names="frontview",
         camera_heights=render_size or 256,
         camera_widths=render_size or 256,
+        seed=int(seed),
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # GymWrapper builds float64 boxes; replaced below

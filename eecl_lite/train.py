@@ -109,7 +109,9 @@ def train(config: RunConfig, store: str | os.PathLike[str] = "data/runs", progre
     env_kwargs = {} if config.env != "Lift" else dict(
         horizon=config.horizon, reward_shaping=config.reward_shaping,
         control_freq=config.control_freq, controller=config.controller,
+        seed=config.seed,
     )  # fmt: skip
+    # The evaluation env is built like the training one, cube included; only its episodes differ.
     env, eval_env = make_env(config.env, **env_kwargs), make_env(config.env, **env_kwargs)
     run_dir.mkdir(parents=True, exist_ok=True)
     with _exclusive(run_dir):

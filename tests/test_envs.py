@@ -71,14 +71,26 @@ def test_smoke_training_on_lift_writes_a_complete_run(tmp_path):
     assert len(episodes) == 3 and (episodes["bonus_sum"] > 0).all() and episodes["n_novel"].is_monotonic_increasing
 
 
-def test_lift_reset_depends_on_history_only_in_the_cube_height(lift):
-    """A known robosuite limitation the resume guarantee has to live with (hard_reset=False)."""
+def test_lift_episode_start_does_not_depend_on_earlier_episodes(lift):
+    """What makes a resumed Lift run match an uninterrupted one: a fresh env built with the same
+    seed starts episode k exactly where a long-used one does, despite hard_reset=False."""
     fresh = make_env("Lift", horizon=20)
     a, _ = fresh.reset(seed=5)
     lift.reset(seed=1)
     for _ in range(20):
         lift.step(np.ones(7, dtype=np.float32))
     b, _ = lift.reset(seed=5)
-    diff = np.abs(a - b)
-    assert diff.max() < 1e-3  # the same episode start up to a small trace
-    assert set(np.flatnonzero(diff > 0)) <= {2, 9}  # cube z and gripper-to-cube z only
+    np.testing.assert_array_equal(a, b)
+
+
+def test_lift_construction_seed_fixes_the_cube_size():
+    """robosuite draws the cube's edge once, at construction; unseeded it would differ per process."""
+
+    def cube_half_size(seed):
+        env = make_env("Lift", horizon=20, seed=seed)
+        size = env.get_wrapper_attr("robosuite_env").cube.size.copy()
+        env.close()
+        return size
+
+    np.testing.assert_array_equal(cube_half_size(3), cube_half_size(3))
+    assert not np.array_equal(cube_half_size(3), cube_half_size(4))

@@ -121,14 +121,9 @@ def test_ensure_trains_only_what_the_store_lacks(tmp_path):
 
 
 @pytest.mark.slow
-def test_lift_run_killed_halfway_resumes_with_complete_non_duplicated_logs(tmp_path):
-    """The issue's acceptance check on real robosuite: 3000 steps, kill -9 after 1500, rerun.
-
-    Unlike Pendulum, the resumed Lift run is not bit-identical to an uninterrupted one: with
-    ``hard_reset=False`` robosuite's reset leaves a trace of earlier episodes in the cube's
-    initial height (~1e-4, see test_lift_reset_depends_on_history), and a resumed run starts
-    from fresh environments.
-    """
+def test_lift_run_killed_halfway_resumes_to_the_uninterrupted_logs(tmp_path):
+    """The issue's acceptance check on real robosuite: 3000 steps, kill -9 after 1500, rerun;
+    the logs end byte-identical to an uninterrupted run's (timers aside, they are in result.json)."""
     config = RunConfig(env="Lift", method="eecl", seed=0, total_steps=3000, eval_every=1000, eval_episodes=1,
                        horizon=250, checkpoint_every=500)  # fmt: skip
     store = tmp_path / "killed"
@@ -147,6 +142,9 @@ def test_lift_run_killed_halfway_resumes_with_complete_non_duplicated_logs(tmp_p
     assert episodes["episode"].tolist() == list(range(12)) and episodes["step"].tolist() == list(range(250, 3001, 250))
     assert evals["step"].tolist() == [0, 1000, 2000, 3000]
     assert episodes["n_novel"].is_monotonic_increasing and (folder / "result.json").exists()
+    reference = train(config, tmp_path / "uninterrupted")
+    for name in ("evals.csv", "episodes.csv"):
+        assert (folder / name).read_bytes() == (reference / name).read_bytes()
 
 
 class Recorder:
