@@ -43,12 +43,9 @@ class Rebuilt:
         self.tree = None
         self.n = 0
 
-    def fill(self, states: np.ndarray) -> None:
-        """Reach the rule's memory after ``states`` without a rebuild per state (untimed)."""
-        rule = EECL(states.shape[1], self.threshold, 0.75, 0.997, self.max_states)
-        for s in states:
-            rule.bonus(s)
-        self.states, self.n = list(rule.states), rule.n_novel
+    def load(self, memory: np.ndarray, n_novel: int) -> None:
+        """Start from the rule's memory (oldest first) without a rebuild per state (untimed)."""
+        self.states, self.n = list(memory), n_novel
         self._build()
 
     def _build(self) -> None:
@@ -90,13 +87,9 @@ class Brute:
         self.x = np.zeros((max_states, dim))
         self.size, self.next, self.n = 0, 0, 0
 
-    def fill(self, states: np.ndarray) -> None:
-        rule = EECL(states.shape[1], self.threshold, 0.75, 0.997, self.max_states)
-        for s in states:
-            rule.bonus(s)
-        stored = rule.states
-        self.x[: len(stored)] = stored
-        self.size, self.next, self.n = len(stored), len(stored) % self.max_states, rule.n_novel
+    def load(self, memory: np.ndarray, n_novel: int) -> None:
+        self.x[: len(memory)] = memory
+        self.size, self.next, self.n = len(memory), len(memory) % self.max_states, n_novel
 
     def bonus(self, s: np.ndarray) -> float:
         if self.size and exact_distances(self.x[: self.size], s).min() < self.threshold:
@@ -109,10 +102,26 @@ class Brute:
         return r
 
 
+CACHE = Path(__file__).resolve().parent / "cache"  # gitignored: collecting 100k states takes ~25 min
+
+
 def lift_states(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` consecutive Lift observations under uniformly random actions (horizon 200), cached."""
+    path = CACHE / f"lift_states_{n}_seed{seed}.npy"
+    if path.exists():
+        return np.load(path)
+    states = _collect_lift_states(n, seed)
+    CACHE.mkdir(exist_ok=True)
+    tmp = path.with_suffix(".tmp.npy")
+    np.save(tmp, states)
+    tmp.replace(path)
+    return states
+
+
+def _collect_lift_states(n: int, seed: int) -> np.ndarray:
     from eecl_lite.envs import make_env
 
-    env = make_env("Lift", horizon=200)
+    env = make_env("Lift", horizon=200, seed=seed)
     rng = np.random.default_rng(seed)
     obs, _ = env.reset(seed=seed)
     out = [obs]
@@ -124,13 +133,8 @@ def lift_states(n: int, seed: int = 0) -> np.ndarray:
     return np.asarray(out, dtype=np.float64)
 
 
-def time_index(make, fill: np.ndarray, stream: np.ndarray, budget_s: float) -> tuple[float, list[float]]:
-    index = make()
-    if hasattr(index, "fill"):  # fill the memory first (untimed); the cost is measured once it is full
-        index.fill(fill)
-    else:
-        for s in fill:
-            index.bonus(s)
+def time_index(index, stream: np.ndarray, budget_s: float) -> tuple[float, list[float]]:
+    """Mean µs per ``bonus`` call over ``stream`` (or as much of it as ``budget_s`` allows)."""
     got, start = [], time.perf_counter()
     for s in stream:
         got.append(index.bonus(s))
@@ -143,7 +147,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 3000, 10_000, 30_000, 100_000])
     parser.add_argument("--steps", type=int, default=2000, help="timed steps per index and size")
-    parser.add_argument("--lift-states", type=int, default=12_000, help="real Lift states to collect (memories larger than this use random states only)")
+    parser.add_argument("--lift-states", type=int, default=102_000, help="real Lift states to collect, cached in benchmarks/cache (memories larger than this use random states only)")
     parser.add_argument("--budget", type=float, default=20.0, help="seconds at most per index and size")
     args = parser.parse_args()
     import torch
@@ -161,15 +165,24 @@ def main() -> None:
             else:
                 data = rng.uniform(-1, 1, size=(size + args.steps, 60))
                 fill, stream = data[:size], data[size:]
+            # Fill the memory once (untimed), so the cost is measured with it full; every other
+            # index starts from a copy of that same memory.
+            rule = EECL(60, 0.1, 0.75, 0.997, size)
+            for s in fill:
+                rule.bonus(s)
+            memory, n_novel = rule.states, rule.n_novel
             indexes = {
-                "eecl_lite": lambda n=size: EECL(60, 0.1, 0.75, 0.997, n),
+                "eecl_lite": lambda: rule,
                 "brute float64": lambda n=size: Brute(60, 0.1, n),
                 "scipy cKDTree, rebuilt": lambda n=size: Rebuilt(60, 0.1, n, "scipy"),
                 "sklearn KDTree, rebuilt (authors)": lambda n=size: Rebuilt(60, 0.1, n, "sklearn"),
             }
             reference = None
             for name, make in indexes.items():
-                us, got = time_index(make, fill, stream, args.budget)
+                index = make()
+                if name != "eecl_lite":
+                    index.load(memory, n_novel)
+                us, got = time_index(index, stream, args.budget)
                 if reference is None:
                     reference = got
                 elif got != reference[: len(got)]:

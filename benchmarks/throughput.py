@@ -3,8 +3,13 @@
 Measured side by side in one run, one torch thread and one BLAS thread per process. The
 training-phase rate is what matters for long runs, so the warm-up is subtracted: each learner is
 timed for ``warmup`` steps and for ``warmup + steps`` steps, and the rate is ``steps`` over the
-difference. Evaluation is excluded (eecl_lite's own phase timers). Then two eecl_lite processes
-at once against one, for the scaling of sweeps over the two cores.
+difference. Evaluation is excluded (eecl_lite's own phase timers). The environment's share is
+timed inside ``env.step`` for both libraries, so what each learner adds can be compared apart
+from robosuite, whose cost depends on where the policy drives the arm.
+
+Then the scaling of sweeps over the two cores: two eecl_lite processes at once against one (each
+process's own training time, so starting Python and importing robosuite is not counted), beside
+what the machine itself gives two processes on pure matrix products and on pure Python.
 
     python benchmarks/throughput.py [--steps 1500]
 """
@@ -22,6 +27,8 @@ import multiprocessing as mp
 import tempfile
 import time
 from pathlib import Path
+
+import gymnasium as gym
 
 RESULTS = Path(__file__).resolve().parent / "results"
 HORIZON = 200
@@ -52,19 +59,63 @@ def sb3(total: int, seed: int = 0) -> dict:
 
     from eecl_lite.envs import make_env
 
-    env = make_env("Lift", horizon=HORIZON)
+    env = TimedEnv(make_env("Lift", horizon=HORIZON))
     model = TD3("MlpPolicy", env, learning_rate=1e-3, buffer_size=1_000_000, learning_starts=1000, batch_size=128, tau=0.005,
                 gamma=0.99, train_freq=1, gradient_steps=1, policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5,
                 action_noise=NormalActionNoise(np.zeros(7), 0.1 * np.ones(7)), policy_kwargs={"net_arch": [400, 300]},
                 seed=seed, device="cpu", verbose=0)  # fmt: skip
     start = time.perf_counter()
     model.learn(total_timesteps=total)
+    return {"train_s": time.perf_counter() - start, "env_s": env.seconds}
+
+
+class TimedEnv(gym.Wrapper):
+    """Adds up the wall time spent inside ``step``."""
+
+    seconds = 0.0
+
+    def step(self, action):
+        start = time.perf_counter()
+        out = self.env.step(action)
+        self.seconds += time.perf_counter() - start
+        return out
+
+
+def env_only(steps: int) -> dict:
+    """robosuite alone under uniformly random actions: the anchors' 'env only' figure."""
+    import numpy as np
+
+    from eecl_lite.envs import make_env
+
+    env, rng = make_env("Lift", horizon=HORIZON), np.random.default_rng(0)
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for t in range(steps):
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-1, 1, 7).astype(np.float32))
+        if terminated or truncated:
+            env.reset(seed=t)
     return {"train_s": time.perf_counter() - start}
+
+
+def spin(kind: str, seconds: float = 8.0) -> float:
+    """Work units per second of pure matrix products or pure Python, for the machine's scaling."""
+    import torch
+
+    torch.set_num_threads(1)
+    a, b = torch.randn(128, 400), torch.randn(400, 300)
+    start, n = time.perf_counter(), 0
+    while time.perf_counter() - start < seconds:
+        if kind == "matrix products":
+            torch.mm(a, b)
+        else:
+            sum(range(20_000))
+        n += 1
+    return n / (time.perf_counter() - start)
 
 
 def job(spec: tuple[str, str, int]) -> dict:
     impl, method, total = spec
-    out = sb3(total) if impl == "sb3" else ours(method, total)
+    out = sb3(total) if impl == "sb3" else env_only(total) if impl == "robosuite" else ours(method, total)
     return {"impl": impl, "method": method, "total_steps": total, **out}
 
 
@@ -74,44 +125,59 @@ def main() -> None:
     args = parser.parse_args()
     warm, full = 1000, 1000 + args.steps
     specs = [(impl, method, n) for n in (warm, full) for impl, method in (("eecl_lite", "td3"), ("eecl_lite", "eecl"), ("sb3", "td3"))]
+    specs.append(("robosuite", "random actions", args.steps))
     rows = []
     with mp.get_context("spawn").Pool(1) as pool:  # one at a time: nothing else competes for the core
         for spec in specs:
             rows.append(pool.apply(job, (spec,)))
             print(rows[-1], flush=True)
+        machine_one = {kind: pool.apply(spin, (kind,)) for kind in ("matrix products", "pure Python")}
     # Two eecl_lite processes at once, for the scaling of a sweep over both cores.
     with mp.get_context("spawn").Pool(2) as pool:
-        start = time.perf_counter()
         pair = pool.map(job, [("eecl_lite", "td3", full)] * 2)
-        pair_wall = time.perf_counter() - start
+        machine_two = {kind: sum(pool.map(spin, [kind] * 2)) for kind in ("matrix products", "pure Python")}
     import pandas as pd
 
     df = pd.DataFrame(rows)
+    env_alone = df[df.impl == "robosuite"].iloc[0]
+    df = df[df.impl != "robosuite"]
     rates = []
     for (impl, method), g in df.groupby(["impl", "method"]):
-        t = g.set_index("total_steps")["train_s"]
-        rate = args.steps / (t[full] - t[warm])
-        rates.append({"impl": impl, "method": method, "train_steps_per_s": rate})
+        g = g.set_index("total_steps")
+        per_step = lambda col: (g.loc[full, col] - g.loc[warm, col]) / args.steps  # noqa: B023,E731
+        row = {"impl": impl, "method": method, "train_steps_per_s": 1 / per_step("train_s"), "env_ms_per_step": per_step("env_s") * 1e3}
+        row["learner_ms_per_step"] = (per_step("train_s") - per_step("env_s")) * 1e3  # everything but robosuite
         if impl == "eecl_lite":
-            g2 = g.set_index("total_steps")
-            for phase in ("env", "act", "sample", "update", "eecl"):
-                rates[-1][f"{phase}_ms_per_step"] = (g2.loc[full, f"{phase}_s"] - g2.loc[warm, f"{phase}_s"]) / args.steps * 1e3
+            for phase in ("act", "sample", "update", "eecl"):
+                row[f"{phase}_ms_per_step"] = per_step(f"{phase}_s") * 1e3
+        rates.append(row)
     rates = pd.DataFrame(rates)
     single = df[(df.impl == "eecl_lite") & (df.method == "td3") & (df.total_steps == full)]["train_s"].iloc[0]
-    scaling = {"one_process_steps_per_s": full / single, "two_processes_steps_per_s": 2 * full / pair_wall,
-               "pair_train_s": [p["train_s"] for p in pair]}  # fmt: skip
+    scaling = {
+        "one_process_steps_per_s": full / single,
+        "two_processes_steps_per_s": sum(full / p["train_s"] for p in pair),
+        "pair_train_s": [p["train_s"] for p in pair],
+        "machine": {kind: machine_two[kind] / machine_one[kind] for kind in machine_one},
+    }  # fmt: skip
     scaling["ratio"] = scaling["two_processes_steps_per_s"] / scaling["one_process_steps_per_s"]
+    env_only_ms = env_alone["train_s"] / args.steps * 1e3
     RESULTS.mkdir(exist_ok=True)
-    rates.to_csv(RESULTS / "throughput.csv", index=False)
+    rates.to_csv(RESULTS / "throughput.csv.tmp", index=False)
+    (RESULTS / "throughput.csv.tmp").replace(RESULTS / "throughput.csv")
     from eecl_lite.train import provenance
 
-    (RESULTS / "throughput.json").write_text(json.dumps({**provenance(), "steps": args.steps, "scaling": scaling}, indent=2) + "\n")
+    meta = {**provenance(), "steps": args.steps, "env_only_ms_per_step": env_only_ms, "scaling": scaling}
+    (RESULTS / "throughput.json").write_text(json.dumps(meta, indent=2) + "\n")
     print(rates.round(2).to_string(index=False))
-    sb3_rate = rates.query("impl == 'sb3'")["train_steps_per_s"].iloc[0]
+    print(f"robosuite Lift alone, random actions: {env_only_ms:.2f} ms/step")
+    sb3_row = rates.query("impl == 'sb3'").iloc[0]
     for method in ("td3", "eecl"):
-        r = rates.query("impl == 'eecl_lite' and method == @method")["train_steps_per_s"].iloc[0]
-        print(f"eecl_lite {method} / SB3 TD3 training steps/s: {r / sb3_rate:.2f}x (target 1.6x)")
-    print(f"two processes / one process: {scaling['ratio']:.2f}x (target 1.8x)")
+        r = rates.query("impl == 'eecl_lite' and method == @method").iloc[0]
+        print(f"eecl_lite {method} / SB3 TD3 training steps/s: {r.train_steps_per_s / sb3_row.train_steps_per_s:.2f}x (target 1.6x); "
+              f"learner time per step (all but robosuite) {sb3_row.learner_ms_per_step:.2f} / {r.learner_ms_per_step:.2f} ms "
+              f"= {sb3_row.learner_ms_per_step / r.learner_ms_per_step:.2f}x")  # fmt: skip
+    print(f"two processes / one process: {scaling['ratio']:.2f}x (target 1.8x); the machine itself: "
+          + ", ".join(f"{k} {v:.2f}x" for k, v in scaling["machine"].items()))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,14 @@
-"""Time one TD3 update (batch 128, 400-300, 60-D states, 7-D actions) with each optimiser
-implementation, side by side in one process on one thread, and its achieved GFLOP/s.
+"""One TD3 update (batch 128, 400-300 networks, 60-D states, 7-D actions): its time, its
+arithmetic and what limits it, side by side in one process on one thread.
+
+Rows of ``results/update_time.csv``:
+
+* ``update: ...`` -- an update as eecl_lite does it, and the two changes undone one at a time
+  (plain for-loop optimisers; gradients of the actor loss for every parameter, as a plain
+  ``loss.backward()`` computes them). All three give the same parameters.
+* ``matrix products alone`` -- the update's matrix products back to back, without autograd,
+  optimisers or element-wise work: what the arithmetic costs at this size.
+* ``1024^3 sgemm`` -- a large single-precision product: what one core can do at best.
 
     python benchmarks/update_time.py [--updates 400]
 """
@@ -12,38 +21,107 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from eecl_lite import TD3, ReplayBuffer
 
-# Forward FLOPs of one 60+7 -> 400 -> 300 -> 1 critic (and 60 -> 400 -> 300 -> 7 actor) at batch 128;
-# backward ~2x forward. Per update: targets (actor' + 2 critics' forward), both critics forward
-# and backward, and every second update the actor through critic 1 forward and backward.
-B = 128
-CRITIC = 2 * B * (67 * 400 + 400 * 300 + 300)
-ACTOR = 2 * B * (60 * 400 + 400 * 300 + 300 * 7)
-FLOP_PER_UPDATE = (ACTOR + 2 * CRITIC) + 3 * (2 * CRITIC) + 0.5 * 3 * (ACTOR + CRITIC)
+RESULTS = Path(__file__).resolve().parent / "results"
+B, S, A = 128, 60, 7
+CRITIC = [(S + A, 400), (400, 300), (300, 1)]  # (in, out) of each layer
+ACTOR = [(S, 400), (400, 300), (300, A)]
 
 
-def time_updates(kind: str, updates: int) -> float:
+def update_products() -> tuple[list[tuple[int, int, int]], list[tuple[int, int, int]]]:
+    """(m, k, n) of every matrix product of an update: those of every call, and those of the
+    actor step (every second call).
+
+    A layer (i -> o) at batch B costs B*i*o multiply-adds forward, the same again for the
+    gradient of its input and for the gradient of its weight. Inputs that are data need no
+    gradient (the first layer of each critic in the critic step, of the actor in the actor step).
+    """
+    fwd = lambda layers: [(B, i, o) for i, o in layers]  # noqa: E731
+    grad_w = lambda layers: [(o, B, i) for i, o in layers]  # noqa: E731
+    grad_x = lambda layers: [(B, o, i) for i, o in layers]  # noqa: E731
+    target = fwd(ACTOR) + 2 * fwd(CRITIC)
+    critics = 2 * (fwd(CRITIC) + grad_w(CRITIC) + grad_x(CRITIC[1:]))
+    actor = fwd(ACTOR) + fwd(CRITIC) + grad_x(CRITIC) + grad_w(ACTOR) + grad_x(ACTOR[1:])
+    return target + critics, actor
+
+
+def flops() -> float:
+    """Floating-point operations (2 per multiply-add) of the products of one update, on average."""
+    count = lambda products: sum(2 * m * k * n for m, k, n in products)  # noqa: E731
+    always, actor = update_products()
+    return count(always) + 0.5 * count(actor)
+
+
+def plain_update(agent: TD3, batch) -> None:
+    """TD3.update with the actor loss's gradients taken for every parameter (loss.backward())."""
+    agent.total_it += 1
+    y = agent.target_q(batch)
+    loss_q = agent.critic_loss(batch, y)
+    agent.critic_optimizer.zero_grad(set_to_none=True)
+    loss_q.backward()
+    agent.critic_optimizer.step()
+    if agent.total_it % agent.config.policy_freq == 0:
+        loss_pi = agent.actor_loss(batch)
+        agent.actor_optimizer.zero_grad(set_to_none=True)
+        loss_pi.backward()
+        agent.actor_optimizer.step()
+        agent.soft_update()
+
+
+def time_updates(optimisers: str, actor_grads: str, updates: int) -> float:
     torch.manual_seed(0)
-    agent = TD3(60, -np.ones(7), np.ones(7))
-    if kind != "fused":  # eecl_lite's default is fused=True
-        kw = {"foreach": True} if kind == "foreach" else {"foreach": False}
-        agent.actor_optimizer = torch.optim.Adam(agent.actor.parameters(), lr=1e-3, **kw)
-        agent.critic_optimizer = torch.optim.AdamW(agent.critic.parameters(), lr=1e-3, weight_decay=0.005, **kw)
-    buffer, rng = ReplayBuffer(60, 7, 10_000), np.random.default_rng(0)
+    agent = TD3(S, -np.ones(A), np.ones(A))
+    if optimisers == "for-loop":  # eecl_lite's default is fused=True
+        agent.actor_optimizer = torch.optim.Adam(agent.actor.parameters(), lr=1e-3, foreach=False)
+        agent.critic_optimizer = torch.optim.AdamW(agent.critic.parameters(), lr=1e-3, weight_decay=0.005, foreach=False)
+    step = agent.update if actor_grads == "actor only" else (lambda batch: plain_update(agent, batch))
+    buffer, rng = ReplayBuffer(S, A, 10_000), np.random.default_rng(0)
     for _ in range(5000):
-        buffer.add(rng.normal(size=60), rng.uniform(-1, 1, 7), 0.1, rng.normal(size=60), False)
-    for _ in range(50):  # warm-up
-        agent.update(buffer.sample(B, rng))
+        buffer.add(rng.normal(size=S), rng.uniform(-1, 1, A), 0.1, rng.normal(size=S), False)
+    batches = [buffer.sample(B, rng) for _ in range(updates)]
+    for batch in batches[:50]:  # warm-up
+        step(batch)
     start = time.perf_counter()
-    for _ in range(updates):
-        agent.update(buffer.sample(B, rng))
+    for batch in batches:
+        step(batch)
     return (time.perf_counter() - start) / updates
+
+
+def time_products(repeats: int) -> float:
+    """Seconds for the products of one update (the actor's counted at half), with ready operands."""
+    always, actor_step = ([(torch.randn(m, k), torch.randn(k, n), torch.empty(m, n)) for m, k, n in p] for p in update_products())
+
+    def once(ops):
+        for a, b, out in ops:
+            torch.mm(a, b, out=out)
+
+    once(always + actor_step)
+    start = time.perf_counter()
+    for _ in range(repeats):
+        once(always)
+    t_always = (time.perf_counter() - start) / repeats
+    start = time.perf_counter()
+    for _ in range(repeats):
+        once(actor_step)
+    return t_always + 0.5 * (time.perf_counter() - start) / repeats
+
+
+def peak_gflops() -> float:
+    a, b, out = torch.randn(1024, 1024), torch.randn(1024, 1024), torch.empty(1024, 1024)
+    torch.mm(a, b, out=out)
+    start, n = time.perf_counter(), 0
+    while time.perf_counter() - start < 3.0:
+        torch.mm(a, b, out=out)
+        n += 1
+    return 2 * 1024**3 * n / (time.perf_counter() - start) / 1e9
 
 
 def main() -> None:
@@ -51,10 +129,34 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=400)
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"FLOPs per update (counted): {FLOP_PER_UPDATE / 1e9:.3f} GFLOP")
-    for kind in ("for-loop", "foreach", "fused"):
-        t = time_updates(kind, args.updates)
-        print(f"{kind:9s} optimisers: {t * 1e3:6.2f} ms per update, {FLOP_PER_UPDATE / t / 1e9:5.1f} GFLOP/s")
+    work = flops()
+    print(f"arithmetic of one update (matrix products, counted): {work / 1e9:.3f} GFLOP")
+    rows = []
+    for label, optimisers, actor_grads in (
+        ("update: for-loop optimisers, actor loss gradients for all parameters", "for-loop", "all"),
+        ("update: fused optimisers, actor loss gradients for all parameters", "fused", "all"),
+        ("update: fused optimisers, actor loss gradients for the actor only (eecl_lite)", "fused", "actor only"),
+    ):
+        t = time_updates(optimisers, actor_grads, args.updates)
+        rows.append({"what": label, "ms": t * 1e3, "gflop_per_s": work / t / 1e9})
+    t = time_products(args.updates)
+    rows.append({"what": "matrix products alone", "ms": t * 1e3, "gflop_per_s": work / t / 1e9})
+    peak = peak_gflops()
+    rows.append({"what": "1024^3 sgemm (one core's practical peak)", "ms": float("nan"), "gflop_per_s": peak})
+    for row in rows:
+        print(f"{row['what']:78s} {row['ms']:6.2f} ms  {row['gflop_per_s']:6.1f} GFLOP/s")
+    ours, products = rows[2]["ms"], rows[3]["ms"]
+    print(f"eecl_lite's update: {rows[2]['gflop_per_s']:.1f} GFLOP/s = {rows[2]['gflop_per_s'] / peak:.0%} of the "
+          f"{peak:.0f} GFLOP/s peak; the products alone take {products / ours:.0%} of its time, "
+          f"the rest ({ours - products:.1f} ms) is autograd, optimisers and element-wise work")  # fmt: skip
+    import pandas as pd
+
+    from eecl_lite.train import provenance
+
+    RESULTS.mkdir(exist_ok=True)
+    pd.DataFrame(rows).to_csv(RESULTS / "update_time.csv.tmp", index=False)
+    (RESULTS / "update_time.csv.tmp").replace(RESULTS / "update_time.csv")
+    (RESULTS / "update_time.json").write_text(json.dumps({**provenance(), "gflop_per_update": work / 1e9}, indent=2) + "\n")
 
 
 if __name__ == "__main__":

@@ -52,7 +52,8 @@ class NoveltyIndex:
     checked with ``exact_distances``, so the answer is the rule's on every input:
 
     * up to ``grid_from`` states, one matrix-vector product gives every squared distance as
-      ``||x||^2 + ||q||^2 - 2 x.q``, with a slack for its rounding error;
+      ``||x||^2 + ||q||^2 - 2 x.q``, with a slack for its rounding error (the slack grows with the
+      largest state ever stored, a bound that is loose only for memories of wildly mixed scales);
     * beyond that (memories of many thousands of states), a hash grid over the three coordinates
       that vary most: a state within ``r`` of ``q`` differs from it by less than ``r`` in every
       coordinate, so it sits in one of the 27 cells around ``q``'s cell (cells are ``r`` wide; the
@@ -67,7 +68,9 @@ class NoveltyIndex:
         self.capacity = capacity
         self.radius = radius  # the grid serves this radius; other radii use the full scan
         self._x = np.zeros((capacity, state_dim), dtype=np.float64)
-        self._sq = np.zeros(capacity, dtype=np.float64)  # ||x||^2 of each slot
+        self._half_sq = np.zeros(capacity, dtype=np.float64)  # ||x||^2 / 2 of each slot
+        self._sq_max = 0.0  # the largest ||x||^2 ever stored: bounds the rounding error for all
+        self._buf = np.empty(capacity, dtype=np.float64)  # the filter's scratch, reused per query
         self._size = 0
         self._next = 0  # slot the next insertion overwrites (the oldest once full)
         # Relative rounding error of the expansion: a few ulps per term of the dot products.
@@ -92,7 +95,9 @@ class NoveltyIndex:
             self._cells.setdefault(key, deque()).append(slot)
             self._slot_cell[slot] = key
         self._x[slot] = state
-        self._sq[slot] = float(state @ state)
+        sq = float(state @ state)
+        self._half_sq[slot] = 0.5 * sq
+        self._sq_max = max(self._sq_max, sq)
         self._next = (slot + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
         if self._axes is None and self._size == self.grid_from and self.radius and self.capacity > self.grid_from:
@@ -105,11 +110,18 @@ class NoveltyIndex:
         if self._axes is not None and radius == self.radius:
             candidates = self._grid_candidates(state)
         else:
-            x, sq = self._x[: self._size], self._sq[: self._size]
+            # ||x - q||^2 = 2 (||x||^2 / 2 - x.q) + ||q||^2, so x is a candidate when
+            # ||x||^2 / 2 - x.q < (r^2 - ||q||^2) / 2 plus the expansion's rounding error, which is
+            # a few ulps of ||x||^2 + ||q||^2; one bound for all rows keeps the test to two passes.
+            n = self._size
             q_sq = float(state @ state)
-            approx = sq - 2.0 * (x @ state) + q_sq
-            # Rounding error of the expansion is bounded by a few ulps of the magnitudes involved.
-            candidates = np.flatnonzero(approx < radius * radius + self._slack * (sq + q_sq) + 1e-300)
+            bound = 0.5 * (radius * radius - q_sq + self._slack * (self._sq_max + q_sq)) + 1e-300
+            gap = self._buf[:n]
+            np.dot(self._x[:n], state, out=gap)
+            np.subtract(self._half_sq[:n], gap, out=gap)
+            if gap.min() >= bound:  # the usual answer for a novel state: nothing within reach
+                return False
+            candidates = np.flatnonzero(gap < bound)
         if candidates.size == 0:
             return False
         return bool(np.any(exact_distances(self._x[candidates], state) < radius))
@@ -146,7 +158,7 @@ class NoveltyIndex:
 
     def load(self, states: np.ndarray) -> None:
         """Replace the contents by ``states`` (oldest first), as ``ordered`` returned them."""
-        self._size, self._next, self._axes = 0, 0, None
+        self._size, self._next, self._axes, self._sq_max = 0, 0, None, 0.0
         self._cells, self._slot_cell = {}, []
         for s in states:
             self.add(s)

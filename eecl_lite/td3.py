@@ -157,7 +157,9 @@ class TD3:
             return None
         loss_pi = self.actor_loss(batch)
         self.actor_optimizer.zero_grad(set_to_none=True)
-        loss_pi.backward()
+        # Gradients for phi only: the critic's weight gradients from this loss would be discarded
+        # (the critic's next step zeroes them first), so they are not computed.
+        loss_pi.backward(inputs=list(self.actor.parameters()))
         self.actor_optimizer.step()
         self.soft_update()
         return {"critic_loss": loss_q.detach().item(), "actor_loss": loss_pi.detach().item()}

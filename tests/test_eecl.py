@@ -93,6 +93,21 @@ def test_states_exactly_at_threshold_in_many_dimensions_agree_with_brute_force()
     assert got == want
 
 
+def test_one_huge_state_in_memory_keeps_the_boundary_exact():
+    """The filter's rounding slack grows with the largest state ever stored; a loose filter must
+    only cost time, never change an answer (a state at exactly the threshold stays novel)."""
+    rng = np.random.default_rng(1)
+    base = rng.normal(size=(200, 6))
+    direction = rng.normal(size=(200, 6))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    stream = np.concatenate([[np.full(6, 1e7)], base, base + 0.5 * direction, base + np.nextafter(0.5, 0) * direction])
+    m = EECL(6, threshold=0.5, max_states=300)
+    got = [m.bonus(s) for s in stream]
+    want, _, memory = brute_force_bonuses(stream, 0.5, 0.75, 0.997, 300)
+    assert got == want
+    np.testing.assert_array_equal(m.states, np.array(memory))
+
+
 def test_is_novel_does_not_change_the_memory():
     m = EECL(2, threshold=0.5)
     assert m.is_novel(np.zeros(2))

@@ -128,3 +128,26 @@ def test_paper_defaults():
     assert isinstance(agent.critic_optimizer, torch.optim.AdamW) and agent.critic_optimizer.defaults["weight_decay"] == 0.005
     assert type(agent.actor_optimizer) is torch.optim.Adam
     assert agent.critic.q1_net[0].in_features == 67  # state and action enter at the first layer
+
+
+def test_lean_actor_step_matches_the_plain_autograd_update_bit_for_bit():
+    """update() computes gradients of the actor loss for phi only; the result must be exactly what
+    a plain loss.backward() over every parameter gives, since the critic's step zeroes its grads."""
+    lean, plain = tiny_agent(), tiny_agent()
+    batches = [tiny_batch() for _ in range(6)]
+    for k, batch in enumerate(batches):
+        torch.manual_seed(k)  # the same smoothing noise in both
+        lean.update(batch)
+        torch.manual_seed(k)
+        plain.total_it += 1
+        y = plain.target_q(batch)
+        plain.critic_optimizer.zero_grad(set_to_none=True)
+        plain.critic_loss(batch, y).backward()
+        plain.critic_optimizer.step()
+        if plain.total_it % plain.config.policy_freq == 0:
+            plain.actor_optimizer.zero_grad(set_to_none=True)
+            plain.actor_loss(batch).backward()  # also fills the critic's .grad, which is then unused
+            plain.actor_optimizer.step()
+            plain.soft_update()
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        assert same(params(getattr(lean, name)), params(getattr(plain, name))), name
