@@ -44,9 +44,12 @@ def ours(method: str, total: int, seed: int = 0) -> dict:
 
     config = RunConfig(env="Lift", method=method, seed=seed, total_steps=total, eval_every=10**9, eval_episodes=1, horizon=HORIZON)
     with tempfile.TemporaryDirectory() as tmp:
+        began = time.time()
         result = json.loads((train(config, tmp, progress=False) / "result.json").read_text())
+        ended = time.time()
     timers = result["time_s"]
-    return {"train_s": result["wall_s"] - timers["eval"], **{f"{k}_s": v for k, v in timers.items()}}
+    return {"train_s": result["wall_s"] - timers["eval"], "began": began, "ended": ended, "pid": os.getpid(),
+            **{f"{k}_s": v for k, v in timers.items()}}  # fmt: skip
 
 
 def sb3(total: int, seed: int = 0) -> dict:
@@ -59,7 +62,7 @@ def sb3(total: int, seed: int = 0) -> dict:
 
     from eecl_lite.envs import make_env
 
-    env = TimedEnv(make_env("Lift", horizon=HORIZON))
+    env = TimedEnv(make_env("Lift", horizon=HORIZON, seed=seed))
     model = TD3("MlpPolicy", env, learning_rate=1e-3, buffer_size=1_000_000, learning_starts=1000, batch_size=128, tau=0.005,
                 gamma=0.99, train_freq=1, gradient_steps=1, policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5,
                 action_noise=NormalActionNoise(np.zeros(7), 0.1 * np.ones(7)), policy_kwargs={"net_arch": [400, 300]},
@@ -87,7 +90,7 @@ def env_only(steps: int) -> dict:
 
     from eecl_lite.envs import make_env
 
-    env, rng = make_env("Lift", horizon=HORIZON), np.random.default_rng(0)
+    env, rng = make_env("Lift", horizon=HORIZON, seed=0), np.random.default_rng(0)
     env.reset(seed=0)
     start = time.perf_counter()
     for t in range(steps):
@@ -127,15 +130,16 @@ def main() -> None:
     specs = [(impl, method, n) for n in (warm, full) for impl, method in (("eecl_lite", "td3"), ("eecl_lite", "eecl"), ("sb3", "td3"))]
     specs.append(("robosuite", "random actions", args.steps))
     rows = []
-    with mp.get_context("spawn").Pool(1) as pool:  # one at a time: nothing else competes for the core
+    # One job at a time, each in a fresh process, so no run inherits another's warmed-up torch.
+    with mp.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
         for spec in specs:
             rows.append(pool.apply(job, (spec,)))
             print(rows[-1], flush=True)
         machine_one = {kind: pool.apply(spin, (kind,)) for kind in ("matrix products", "pure Python")}
     # Two eecl_lite processes at once, for the scaling of a sweep over both cores.
     with mp.get_context("spawn").Pool(2) as pool:
-        pair = pool.map(job, [("eecl_lite", "td3", full)] * 2)
-        machine_two = {kind: sum(pool.map(spin, [kind] * 2)) for kind in ("matrix products", "pure Python")}
+        pair = pool.map(job, [("eecl_lite", "td3", full)] * 2, chunksize=1)
+        machine_two = {kind: sum(pool.map(spin, [kind] * 2, chunksize=1)) for kind in ("matrix products", "pure Python")}
     import pandas as pd
 
     df = pd.DataFrame(rows)
@@ -146,17 +150,23 @@ def main() -> None:
         g = g.set_index("total_steps")
         per_step = lambda col: (g.loc[full, col] - g.loc[warm, col]) / args.steps  # noqa: B023,E731
         row = {"impl": impl, "method": method, "train_steps_per_s": 1 / per_step("train_s"), "env_ms_per_step": per_step("env_s") * 1e3}
-        row["learner_ms_per_step"] = (per_step("train_s") - per_step("env_s")) * 1e3  # everything but robosuite
+        row["learner_ms_per_step"] = (per_step("train_s") - per_step("env_s")) * 1e3  # all but env.step (resets count here, alike for both)
         if impl == "eecl_lite":
             for phase in ("act", "sample", "update", "eecl"):
                 row[f"{phase}_ms_per_step"] = per_step(f"{phase}_s") * 1e3
         rates.append(row)
     rates = pd.DataFrame(rates)
-    single = df[(df.impl == "eecl_lite") & (df.method == "td3") & (df.total_steps == full)]["train_s"].iloc[0]
+    # Both sides timed the same way: from entering train() to its return, evaluation included
+    # (one episode at step 0), Python start-up and imports excluded.
+    single = df[(df.impl == "eecl_lite") & (df.method == "td3") & (df.total_steps == full)].iloc[0]
+    if pair[0]["pid"] == pair[1]["pid"]:
+        raise SystemExit("the two concurrent runs landed in one process; the scaling figure would be meaningless")
+    overlap = min(p["ended"] for p in pair) - max(p["began"] for p in pair)
+    span = max(p["ended"] for p in pair) - min(p["began"] for p in pair)
     scaling = {
-        "one_process_steps_per_s": full / single,
-        "two_processes_steps_per_s": sum(full / p["train_s"] for p in pair),
-        "pair_train_s": [p["train_s"] for p in pair],
+        "one_process_steps_per_s": full / (single["ended"] - single["began"]),
+        "two_processes_steps_per_s": 2 * full / span,
+        "overlap_fraction": overlap / span,
         "machine": {kind: machine_two[kind] / machine_one[kind] for kind in machine_one},
     }  # fmt: skip
     scaling["ratio"] = scaling["two_processes_steps_per_s"] / scaling["one_process_steps_per_s"]
@@ -174,7 +184,7 @@ def main() -> None:
     for method in ("td3", "eecl"):
         r = rates.query("impl == 'eecl_lite' and method == @method").iloc[0]
         print(f"eecl_lite {method} / SB3 TD3 training steps/s: {r.train_steps_per_s / sb3_row.train_steps_per_s:.2f}x (target 1.6x); "
-              f"learner time per step (all but robosuite) {sb3_row.learner_ms_per_step:.2f} / {r.learner_ms_per_step:.2f} ms "
+              f"time per step outside env.step {sb3_row.learner_ms_per_step:.2f} / {r.learner_ms_per_step:.2f} ms "
               f"= {sb3_row.learner_ms_per_step / r.learner_ms_per_step:.2f}x")  # fmt: skip
     print(f"two processes / one process: {scaling['ratio']:.2f}x (target 1.8x); the machine itself: "
           + ", ".join(f"{k} {v:.2f}x" for k, v in scaling["machine"].items()))

@@ -3,9 +3,12 @@ arithmetic and what limits it, side by side in one process on one thread.
 
 Rows of ``results/update_time.csv``:
 
-* ``update: ...`` -- an update as eecl_lite does it, and the two changes undone one at a time
-  (plain for-loop optimisers; gradients of the actor loss for every parameter, as a plain
-  ``loss.backward()`` computes them). All three give the same parameters.
+* ``update: ...`` -- an update with and without each of eecl_lite's two speed-ups: fused
+  optimisers (against plain for-loop ones) and gradients of the actor loss for the actor only
+  (against every parameter, as a plain ``loss.backward()`` computes them; the test suite checks
+  that both give the same parameters bit for bit). Each variant is timed in three interleaved
+  rounds and the median kept, as the machine's speed drifts. GFLOP/s counts the useful products
+  only, so the "every parameter" rows, which do ~5% more, are not credited for it.
 * ``matrix products alone`` -- the update's matrix products back to back, without autograd,
   optimisers or element-wise work: what the arithmetic costs at this size.
 * ``1024^3 sgemm`` -- a large single-precision product: what one core can do at best.
@@ -131,13 +134,19 @@ def main() -> None:
     torch.set_num_threads(1)
     work = flops()
     print(f"arithmetic of one update (matrix products, counted): {work / 1e9:.3f} GFLOP")
+    variants = {
+        "update: for-loop optimisers, actor-loss gradients for every parameter": ("for-loop", "all"),
+        "update: for-loop optimisers, actor-loss gradients for the actor only": ("for-loop", "actor only"),
+        "update: fused optimisers, actor-loss gradients for every parameter": ("fused", "all"),
+        "update: fused optimisers, actor-loss gradients for the actor only (eecl_lite)": ("fused", "actor only"),
+    }
+    times: dict[str, list[float]] = {label: [] for label in variants}
+    for _ in range(3):
+        for label, (optimisers, actor_grads) in variants.items():
+            times[label].append(time_updates(optimisers, actor_grads, args.updates))
     rows = []
-    for label, optimisers, actor_grads in (
-        ("update: for-loop optimisers, actor loss gradients for all parameters", "for-loop", "all"),
-        ("update: fused optimisers, actor loss gradients for all parameters", "fused", "all"),
-        ("update: fused optimisers, actor loss gradients for the actor only (eecl_lite)", "fused", "actor only"),
-    ):
-        t = time_updates(optimisers, actor_grads, args.updates)
+    for label, ts in times.items():
+        t = float(np.median(ts))
         rows.append({"what": label, "ms": t * 1e3, "gflop_per_s": work / t / 1e9})
     t = time_products(args.updates)
     rows.append({"what": "matrix products alone", "ms": t * 1e3, "gflop_per_s": work / t / 1e9})
@@ -145,8 +154,8 @@ def main() -> None:
     rows.append({"what": "1024^3 sgemm (one core's practical peak)", "ms": float("nan"), "gflop_per_s": peak})
     for row in rows:
         print(f"{row['what']:78s} {row['ms']:6.2f} ms  {row['gflop_per_s']:6.1f} GFLOP/s")
-    ours, products = rows[2]["ms"], rows[3]["ms"]
-    print(f"eecl_lite's update: {rows[2]['gflop_per_s']:.1f} GFLOP/s = {rows[2]['gflop_per_s'] / peak:.0%} of the "
+    ours, products = rows[3]["ms"], rows[4]["ms"]
+    print(f"eecl_lite's update: {rows[3]['gflop_per_s']:.1f} GFLOP/s = {rows[3]['gflop_per_s'] / peak:.0%} of the "
           f"{peak:.0f} GFLOP/s peak; the products alone take {products / ours:.0%} of its time, "
           f"the rest ({ours - products:.1f} ms) is autograd, optimisers and element-wise work")  # fmt: skip
     import pandas as pd

@@ -95,7 +95,7 @@ class NoveltyIndex:
             self._cells.setdefault(key, deque()).append(slot)
             self._slot_cell[slot] = key
         self._x[slot] = state
-        sq = float(state @ state)
+        sq = float(self._x[slot] @ self._x[slot])  # of the stored float64 copy, whatever came in
         self._half_sq[slot] = 0.5 * sq
         self._sq_max = max(self._sq_max, sq)
         self._next = (slot + 1) % self.capacity
@@ -107,21 +107,26 @@ class NoveltyIndex:
         """True when some stored state has exact distance ``< radius`` to ``state``."""
         if self._size == 0 or radius <= 0:
             return False
+        state = np.asarray(state, dtype=np.float64)
         if self._axes is not None and radius == self.radius:
             candidates = self._grid_candidates(state)
         else:
             # ||x - q||^2 = 2 (||x||^2 / 2 - x.q) + ||q||^2, so x is a candidate when
             # ||x||^2 / 2 - x.q < (r^2 - ||q||^2) / 2 plus the expansion's rounding error, which is
-            # a few ulps of ||x||^2 + ||q||^2; one bound for all rows keeps the test to two passes.
+            # a few ulps of ||x||^2 + ||q||^2; one bound for all rows keeps the scan to a product,
+            # a subtraction and a minimum.
             n = self._size
             q_sq = float(state @ state)
             bound = 0.5 * (radius * radius - q_sq + self._slack * (self._sq_max + q_sq)) + 1e-300
-            gap = self._buf[:n]
-            np.dot(self._x[:n], state, out=gap)
-            np.subtract(self._half_sq[:n], gap, out=gap)
-            if gap.min() >= bound:  # the usual answer for a novel state: nothing within reach
-                return False
-            candidates = np.flatnonzero(gap < bound)
+            if not np.isfinite(bound):  # norms beyond ~1e154 overflow the expansion: check every row
+                candidates = np.arange(n)
+            else:
+                gap = self._buf[:n]
+                np.dot(self._x[:n], state, out=gap)
+                np.subtract(self._half_sq[:n], gap, out=gap)
+                if gap.min() >= bound:  # the usual answer for a novel state: nothing within reach
+                    return False
+                candidates = np.flatnonzero(gap < bound)
         if candidates.size == 0:
             return False
         return bool(np.any(exact_distances(self._x[candidates], state) < radius))

@@ -108,6 +108,17 @@ def test_one_huge_state_in_memory_keeps_the_boundary_exact():
     np.testing.assert_array_equal(m.states, np.array(memory))
 
 
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")
+def test_states_too_large_for_the_expansion_still_follow_the_rule():
+    """Norms beyond ~1e154 overflow ||x||^2; the filter must then fall back to exact distances."""
+    huge = np.full(4, 1e200)
+    stream = [huge, huge, huge + 1e190, np.zeros(4), np.zeros(4)]
+    m = EECL(4, threshold=0.5)
+    want, _, _ = brute_force_bonuses(stream, 0.5, 0.75, 0.997, 1000)
+    assert [m.bonus(s) for s in stream] == want
+    assert want[1] == 0.0  # a repeat of a huge state is not novel
+
+
 def test_is_novel_does_not_change_the_memory():
     m = EECL(2, threshold=0.5)
     assert m.is_novel(np.zeros(2))
