@@ -61,7 +61,7 @@ class NoveltyIndex:
       depends on how crowded those cells are, not on the size of the memory.
     """
 
-    grid_from = 4096  # below this, the full scan is cheaper than the grid's bookkeeping
+    grid_from = 3000  # below this the full scan is cheaper (benchmarks/eecl_grid_crossover.py)
 
     def __init__(self, state_dim: int, capacity: int, radius: float | None = None) -> None:
         self.state_dim = state_dim
