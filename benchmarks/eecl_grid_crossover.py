@@ -28,7 +28,7 @@ def us_per_step(stream: np.ndarray, size: int, grid: bool, steps: int) -> float:
     default = NoveltyIndex.grid_from
     NoveltyIndex.grid_from = size if grid else 10**12  # the grid is built when the memory reaches grid_from
     try:
-        m = EECL(60, 0.1, 0.75, 0.997, size + 1 if grid else size)  # the grid needs capacity > grid_from
+        m = EECL(60, 0.1, 0.75, 0.997, size)
         for s in stream[:size]:
             m.bonus(s)
         assert (m._index._axes is not None) == grid

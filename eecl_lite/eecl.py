@@ -100,7 +100,7 @@ class NoveltyIndex:
         self._sq_max = max(self._sq_max, sq)
         self._next = (slot + 1) % self.capacity
         self._size = min(self._size + 1, self.capacity)
-        if self._axes is None and self._size == self.grid_from and self.radius and self.capacity > self.grid_from:
+        if self._axes is None and self._size == self.grid_from and self.radius:
             self._build_grid()
 
     def any_within(self, state: np.ndarray, radius: float) -> bool:

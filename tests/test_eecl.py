@@ -178,6 +178,20 @@ def test_large_memory_hash_grid_matches_brute_force(dim, threshold, scale):
     np.testing.assert_array_equal(m.states, np.array(memory))
 
 
+def test_memory_exactly_grid_from_states_large_uses_the_grid_and_stays_exact():
+    from eecl_lite.eecl import NoveltyIndex
+
+    rng = np.random.default_rng(11)
+    n = NoveltyIndex.grid_from
+    stream = np.cumsum(rng.normal(scale=0.05, size=(n + 600, 60)), axis=0)
+    m = EECL(60, threshold=0.1, max_states=n)
+    got = [m.bonus(s) for s in stream]
+    assert m._index._axes is not None  # built when the memory filled, then evicting
+    want, _, memory = brute_force_bonuses(stream, 0.1, 0.75, 0.997, n)
+    assert got == want
+    np.testing.assert_array_equal(m.states, np.array(memory))
+
+
 def test_grid_state_survives_a_state_dict_round_trip_and_low_dimensions():
     rng = np.random.default_rng(3)
     stream = np.cumsum(rng.normal(scale=1.0, size=(6000, 2)), axis=0)  # 2-D: fewer than 3 hashed axes
