@@ -172,7 +172,7 @@ def main() -> None:
                 rule.bonus(s)
             memory, n_novel = rule.states, rule.n_novel
             indexes = {
-                "eecl_lite": lambda: rule,
+                "eecl_lite": lambda filled=rule: filled,  # already holds the memory
                 "brute float64": lambda n=size: Brute(60, 0.1, n),
                 "scipy cKDTree, rebuilt": lambda n=size: Rebuilt(60, 0.1, n, "scipy"),
                 "sklearn KDTree, rebuilt (authors)": lambda n=size: Rebuilt(60, 0.1, n, "sklearn"),
