@@ -196,7 +196,7 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     df.to_csv(RESULTS / "eecl_cost.csv.tmp", index=False)
     (RESULTS / "eecl_cost.csv.tmp").replace(RESULTS / "eecl_cost.csv")
-    from eecl_lite.train import provenance
+    from eecl_lite.run_folder import provenance
 
     (RESULTS / "eecl_cost.json").write_text(json.dumps(provenance(), indent=2) + "\n")
     for size, g in df[df["states"] == "lift"].groupby("max_states"):

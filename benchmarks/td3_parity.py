@@ -43,7 +43,7 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
     start = time.perf_counter()
 
     def record(step: int, actor) -> None:
-        res = evaluate(actor, eval_env, seed + 100, eval_episodes)
+        res, _ = evaluate(actor, eval_env, seed + 100, eval_episodes)
         rows.append({"impl": impl, "env": env_id, "seed": seed, "step": step, "return_mean": res["return_mean"],
                      "wall_s": time.perf_counter() - start})  # fmt: skip
 
@@ -116,7 +116,7 @@ def main() -> None:
     out.with_suffix(".tmp").replace(out)
     import json
 
-    from eecl_lite.train import provenance
+    from eecl_lite.run_folder import provenance
 
     (RESULTS / "td3_parity.json").write_text(json.dumps({**provenance(), "args": vars(args)}, indent=2) + "\n")
     import pandas as pd

@@ -174,7 +174,7 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     rates.to_csv(RESULTS / "throughput.csv.tmp", index=False)
     (RESULTS / "throughput.csv.tmp").replace(RESULTS / "throughput.csv")
-    from eecl_lite.train import provenance
+    from eecl_lite.run_folder import provenance
 
     meta = {**provenance(), "steps": args.steps, "env_only_ms_per_step": env_only_ms, "scaling": scaling}
     (RESULTS / "throughput.json").write_text(json.dumps(meta, indent=2) + "\n")

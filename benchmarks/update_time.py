@@ -160,7 +160,7 @@ def main() -> None:
           f"the rest ({ours - products:.1f} ms) is autograd, optimisers and element-wise work")  # fmt: skip
     import pandas as pd
 
-    from eecl_lite.train import provenance
+    from eecl_lite.run_folder import provenance
 
     RESULTS.mkdir(exist_ok=True)
     pd.DataFrame(rows).to_csv(RESULTS / "update_time.csv.tmp", index=False)

@@ -9,15 +9,24 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from pathlib import Path
 from typing import Any
 
-from eecl_lite.config import METHODS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
+from eecl_lite.config import METHODS, OBSERVATION_SETS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
+from eecl_lite.run_folder import EXIT_FAILED, EXIT_LOCKED, EXIT_PAUSED, RunLocked
 
-__all__ = ["main", "build_parser", "config_from_args", "config_to_argv"]
+__all__ = ["main", "build_parser", "config_from_args", "config_to_argv", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED"]
 
-_PARSERS: dict[str, Any] = {"int": int, "float": float, "str": str}
-#: Exit status of ``train`` when another process is training the same run (EX_TEMPFAIL).
-EXIT_LOCKED = 75
+
+def _integer(text: str) -> int:
+    """An integer flag: '2.5' and '1e13' are refused rather than truncated or turned into floats."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+
+
+_PARSERS: dict[str, Any] = {"int": _integer, "float": float, "str": str}
 
 
 def _add_fields(group: argparse._ArgumentGroup, cls: type, skip: tuple[str, ...] = ()) -> None:
@@ -32,11 +41,15 @@ def _add_fields(group: argparse._ArgumentGroup, cls: type, skip: tuple[str, ...]
         if f.type == "bool":
             group.add_argument(flag, action=argparse.BooleanOptionalAction, default=default, help=help_text)
         elif f.type.startswith("tuple[int"):
-            group.add_argument(flag, type=int, nargs="+", default=default, metavar="N", help=help_text)
+            group.add_argument(flag, type=_integer, nargs="+", default=default, metavar="N", help=help_text)
+        elif f.type.startswith("tuple[float"):
+            group.add_argument(flag, type=float, nargs="*", default=default, metavar="X", help=help_text)
         else:
             kwargs: dict[str, Any] = {"type": _PARSERS[f.type], "default": default, "help": help_text}
             if f.name == "method":
                 kwargs["choices"] = METHODS
+            if f.name == "observation_set":
+                kwargs["choices"] = OBSERVATION_SETS
             group.add_argument(flag, **kwargs)
 
 
@@ -62,7 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
     out = train.add_argument_group("output")
     out.add_argument("--out", default="data/runs", help="run store folder (default: data/runs)")
     out.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True, help="show a progress bar with steps/s")
-    out.add_argument("--torch-threads", type=int, default=1, help="torch threads for this process (default: 1; run independent runs as separate processes)")
+    out.add_argument("--checkpoint-dir", default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
+    out.add_argument("--stop-at", type=_integer, default=None, metavar="STEP", help=f"stop with a checkpoint at the first episode end at or after STEP (exit {EXIT_PAUSED})")
+    out.add_argument("--retry-failed", action="store_true", help="train a run again that failed before (its failed.json and checkpoints are set aside)")
     return parser
 
 
@@ -75,46 +90,64 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 
 def config_to_argv(config: RunConfig) -> list[str]:
     """The ``train`` flags that rebuild ``config`` (the inverse of ``config_from_args``)."""
-    argv: list[str] = []
-    for obj in (config, config.td3, config.eecl):
-        for f in dataclasses.fields(obj):
-            if f.name in ("td3", "eecl"):
-                continue
-            flag, value = "--" + f.name.replace("_", "-"), getattr(obj, f.name)
-            if isinstance(value, bool):
-                argv.append(flag if value else "--no-" + f.name.replace("_", "-"))
-            elif isinstance(value, tuple):
-                argv += [flag, *map(str, value)]
-            else:
-                argv += [flag, repr(value) if isinstance(value, float) else str(value)]
-    return argv
+    return config.to_argv()
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "train":
+        train_parser = parser._subparsers._group_actions[0].choices["train"]  # type: ignore[union-attr]
         try:
             config = config_from_args(args)
-            if args.torch_threads < 1:
-                raise ConfigError(f"torch_threads must be >= 1, got {args.torch_threads}")
         except ConfigError as err:
-            parser._subparsers._group_actions[0].choices['train'].error(str(err))  # exit status 2, nothing written
-        import torch
+            train_parser.error(str(err))  # exit status 2, nothing written
+        return _train(config, args)
+    return 0
 
-        torch.set_num_threads(args.torch_threads)
-        from eecl_lite.train import train
 
-        from eecl_lite.train import RunLocked
+def _train(config: RunConfig, args: argparse.Namespace) -> int:
+    """Train and map every outcome to one line and an exit status (README: when things go wrong)."""
+    import signal
 
-        try:
-            run_dir = train(config, args.out, progress=args.progress)
-        except RunLocked as err:
-            print(f"{err}; not starting a second copy", file=sys.stderr)
-            return EXIT_LOCKED
-        except ConfigError as err:
-            parser._subparsers._group_actions[0].choices['train'].error(str(err))
-        print(run_dir)
+    from eecl_lite import checkpoints
+    from eecl_lite import run_folder as rf
+    from eecl_lite.train import Diverged, StopRequest, train
+
+    def request_stop(signum: int, frame: Any) -> None:
+        if StopRequest.signal is not None:  # a second signal: stop now, resume from the last checkpoint
+            raise KeyboardInterrupt
+        StopRequest.signal = signum
+        print(f"eecl_lite: {signal.Signals(signum).name}: stopping at the end of this episode with a checkpoint "
+              "(send it again to stop at once)", file=sys.stderr)  # fmt: skip
+
+    signal.signal(signal.SIGTERM, request_stop)
+    signal.signal(signal.SIGINT, request_stop)
+    folder = Path(args.out) / config.run_id()
+    if args.retry_failed and (folder / rf.FAILED).exists():
+        (folder / rf.FAILED).replace(folder / "failed.previous.json")
+        checkpoints.discard(checkpoints.checkpoint_dir(args.out, config.run_id(), args.checkpoint_dir))
+    try:
+        run_dir = train(config, args.out, progress=args.progress, checkpoint_root=args.checkpoint_dir, stop_at=args.stop_at)
+    except RunLocked as err:
+        print(f"eecl_lite: {err}; not starting a second copy", file=sys.stderr)
+        return EXIT_LOCKED
+    except Diverged as err:
+        print(f"eecl_lite: run {config.run_id()} diverged: {err}; see {folder / rf.FAILED} (rerun with --retry-failed)", file=sys.stderr)
+        return EXIT_FAILED
+    except ConfigError as err:
+        print(f"eecl_lite: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"eecl_lite: interrupted; rerun the same command to resume {config.run_id()} from its last checkpoint", file=sys.stderr)
+        return 130
+    if StopRequest.signal is not None:
+        print(f"eecl_lite: stopped at a checkpoint; rerun the same command to resume {run_dir}", file=sys.stderr)
+        return 128 + StopRequest.signal
+    if not (run_dir / rf.RESULT).exists():
+        print(f"eecl_lite: paused at a checkpoint: {run_dir}", file=sys.stderr)
+        return EXIT_PAUSED
+    print(run_dir)
     return 0
 
 

@@ -18,10 +18,13 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS"]
+__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY"]
 
-#: Methods of joining EECL to TD3; see ``eecl_lite.train``.
-METHODS = ("td3", "eecl", "eecl-authors-code")
+#: Methods of joining a bonus to TD3; see ``eecl_lite.train``.
+METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
+#: Lift observation sets: robosuite 1.5.2's default (60-D) and the one robosuite 1.4.0 produced
+#: for the authors' code (42-D: no joint_acc, joint_pos or eef_quat_site); see ``eecl_lite.envs``.
+OBSERVATION_SETS = ("robosuite-1.5.2", "robosuite-1.4.0")
 
 
 class ConfigError(ValueError):
@@ -60,8 +63,11 @@ class TD3Config:
     """Std of the Gaussian exploration noise, as a fraction of the action half-range."""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in self.hidden_sizes))
+        sizes = self.hidden_sizes
+        _require(self, "hidden_sizes", isinstance(sizes, (tuple, list)) and all(_is_int(h) for h in sizes), "a sequence of integers")
+        object.__setattr__(self, "hidden_sizes", tuple(int(h) for h in sizes))
         _require(self, "hidden_sizes", len(self.hidden_sizes) >= 1 and all(h >= 1 for h in self.hidden_sizes), "one or more positive widths")
+        _require_types(self)
         for name in ("actor_lr", "critic_lr", "tau"):
             _require(self, name, 0 < getattr(self, name) <= 1, "in (0, 1]")
         _require(self, "critic_weight_decay", self.critic_weight_decay >= 0, ">= 0")
@@ -85,10 +91,13 @@ class EECLConfig:
     """gamma_e: each novel state multiplies the next bonus by this, in (0, 1]."""
     max_states: int = 1000
     """Capacity of the FIFO state memory."""
+    standardize: bool = False
+    """Score standardised states ((s - mean) / scale, fixed from random-action states; see eecl_lite.standardize) instead of raw ones."""
 
     def __post_init__(self) -> None:
-        _require(self, "threshold", self.threshold >= 0, ">= 0")
-        _require(self, "max_exploration_reward", self.max_exploration_reward >= 0, ">= 0")
+        _require_types(self)
+        _require(self, "threshold", self.threshold >= 0, "finite and >= 0")
+        _require(self, "max_exploration_reward", self.max_exploration_reward >= 0, "finite and >= 0")
         _require(self, "reward_decay", 0 < self.reward_decay <= 1, "in (0, 1]")
         _require(self, "max_states", self.max_states >= 1, ">= 1")
 
@@ -117,6 +126,20 @@ class RunConfig:
     """Lift only: control frequency in Hz."""
     controller: str = "BASIC"
     """Lift only: robosuite composite controller (BASIC is OSC_POSE arm + gripper, action dim 7)."""
+    observation_set: str = "robosuite-1.5.2"
+    """Lift only: robosuite-1.5.2 (the installed robosuite's 60-D default) or robosuite-1.4.0 (the 42-D set of the authors' robosuite)."""
+    early_eval_every: int = 0
+    """Also evaluate every this many steps up to early_eval_until (0: no extra evaluations)."""
+    early_eval_until: int = 0
+    """Last step of the denser early evaluation schedule."""
+    state_sample_every: int = 0
+    """Keep every this many-th visited training state (float16, states.npy) for after-the-fact novelty (0: none)."""
+    probe_thresholds: tuple[float, ...] = ()
+    """Radii of novelty memories that measure the discovery of novel raw states and pay nothing (logged per episode)."""
+    probe_thresholds_std: tuple[float, ...] = ()
+    """The same on standardised states."""
+    torch_threads: int = 1
+    """Torch threads of the training process; float reductions depend on it, so it is part of the run."""
     checkpoint_every: int = 5000
     """Write a resumable checkpoint at the first episode end after every this many steps."""
     td3: TD3Config = field(default_factory=TD3Config)
@@ -127,13 +150,27 @@ class RunConfig:
     def __post_init__(self) -> None:
         _require(self, "method", self.method in METHODS, f"one of {', '.join(METHODS)}")
         _require(self, "env", isinstance(self.env, str) and self.env != "", "a non-empty environment name")
-        for name in ("total_steps", "eval_every", "eval_episodes", "horizon", "control_freq", "checkpoint_every"):
-            _require(self, name, isinstance(getattr(self, name), int) and getattr(self, name) >= 1, "a positive integer")
-        _require(self, "seed", isinstance(self.seed, int) and 0 <= self.seed < 2**31, "an integer in [0, 2**31)")
+        _require(self, "observation_set", self.observation_set in OBSERVATION_SETS, f"one of {', '.join(OBSERVATION_SETS)}")
+        for name in ("probe_thresholds", "probe_thresholds_std"):
+            value = getattr(self, name)
+            _require(self, name, isinstance(value, (tuple, list)) and all(_is_real(v) and math.isfinite(v) and v > 0 for v in value), "a sequence of positive finite radii")
+            object.__setattr__(self, name, tuple(float(v) for v in value))
+        _require_types(self)
+        for name in ("total_steps", "eval_every", "eval_episodes", "horizon", "control_freq", "checkpoint_every", "torch_threads"):
+            _require(self, name, getattr(self, name) >= 1, "a positive integer")
+        for name in ("early_eval_every", "early_eval_until", "state_sample_every"):
+            _require(self, name, getattr(self, name) >= 0, "an integer >= 0")
+        _require(self, "seed", 0 <= self.seed < 2**31, "an integer in [0, 2**31)")
         if self.env != "Lift":
             from eecl_lite.envs import check_env_id
 
             check_env_id(self.env)
+
+    def evaluates_at(self, step: int) -> bool:
+        """Whether the schedule evaluates after ``step`` environment steps (step 0 always)."""
+        if step % self.eval_every == 0:
+            return True
+        return bool(self.early_eval_every) and step <= self.early_eval_until and step % self.early_eval_every == 0
 
     # -- identity ---------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -141,28 +178,55 @@ class RunConfig:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> RunConfig:
-        """Inverse of ``to_dict``; unknown keys are an error, missing ones take defaults."""
-        d = dict(d)
-        td3 = TD3Config(**_known(TD3Config, d.pop("td3", {}), "td3"))
-        eecl = EECLConfig(**_known(EECLConfig, d.pop("eecl", {}), "eecl"))
-        return cls(**_known(cls, d, "run"), td3=td3, eecl=eecl)
+        """Inverse of ``to_dict``; unknown keys are an error, missing ones take defaults.
+
+        Fields are matched by name wherever they sit in ``d`` (top level or a ``td3``/``eecl``
+        group), so a ``config.json`` written before a field moved between classes still loads.
+        """
+        flat = {k: v for k, v in d.items() if k not in ("td3", "eecl")}
+        for group in ("td3", "eecl"):
+            flat.update(d.get(group, {}))
+        groups = {cls: {f.name for f in dataclasses.fields(cls)} - {"td3", "eecl"} for cls in (RunConfig, TD3Config, EECLConfig)}
+        unknown = sorted(set(flat) - set().union(*groups.values()))
+        if unknown:
+            raise ConfigError(f"unknown config field(s): {', '.join(unknown)}")
+        pick = {c: {k: v for k, v in flat.items() if k in names} for c, names in groups.items()}
+        return cls(**pick[RunConfig], td3=TD3Config(**pick[TD3Config]), eecl=EECLConfig(**pick[EECLConfig]))
+
+    def flat(self) -> dict[str, Any]:
+        """Every field by its own name, whichever config class holds it (names are unique)."""
+        d = self.to_dict()
+        flat = {k: v for k, v in d.items() if k not in ("td3", "eecl")}
+        flat.update(d["td3"])
+        flat.update(d["eecl"])
+        return flat
 
     def identity(self) -> dict[str, Any]:
-        """The fields that change what a run computes (``checkpoint_every`` does not)."""
-        d = self.to_dict()
-        d.pop("checkpoint_every")
-        if self.method == "td3":
-            d.pop("eecl")  # a TD3 run does not depend on EECL's knobs
-        if self.env != "Lift":
-            for name in ("horizon", "reward_shaping", "control_freq", "controller"):
-                d.pop(name)
-        return d
+        """What a run computes, in the canonical form its id hashes; see ``IDENTITY_SCHEMA``."""
+        return canonical_identity(self.flat())
 
     def run_id(self) -> str:
         """A readable, stable name: ``{env}-{method}-s{seed}-{hash of identity}``."""
         blob = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
         digest = hashlib.sha256(blob.encode()).hexdigest()[:10]
         return f"{self.env}-{self.method}-s{self.seed}-{digest}"
+
+    def to_argv(self) -> list[str]:
+        """The ``train`` flags that rebuild this config (``eecl_lite.cli`` parses them back)."""
+        argv: list[str] = []
+        for obj in (self, self.td3, self.eecl):
+            for f in dataclasses.fields(obj):
+                if f.name in ("td3", "eecl"):
+                    continue
+                flag, value = "--" + f.name.replace("_", "-"), getattr(obj, f.name)
+                if isinstance(value, bool):
+                    argv.append(flag if value else "--no-" + f.name.replace("_", "-"))
+                elif isinstance(value, tuple):
+                    if value:  # an empty sequence is the default of the sequences that may be empty
+                        argv += [flag, *(repr(v) if isinstance(v, float) else str(v) for v in value)]
+                else:
+                    argv += [flag, repr(value) if isinstance(value, float) else str(value)]
+        return argv
 
     def replace(self, **changes: Any) -> RunConfig:
         """A copy with fields changed; TD3 and EECL fields may be given by their own names."""
@@ -178,20 +242,99 @@ class RunConfig:
         )
 
 
+# -- identity ------------------------------------------------------------------------------
+#: Version of the identity rule. Schema 1 is the rule every committed run was named by; it is
+#: frozen below as data (not read from the classes), so moving a field between config classes
+#: or adding one leaves every id as it was.
+IDENTITY_SCHEMA = 1
+#: Fields that cannot change a run's numbers: never part of its identity.
+NOT_IDENTITY = frozenset({"checkpoint_every"})
+#: Schema 1's layout: the fields it hashed and the group each sat in.
+_SCHEMA1_GROUPS: dict[str, tuple[str, ...]] = {
+    "": ("env", "method", "seed", "total_steps", "eval_every", "eval_episodes", "horizon", "reward_shaping", "control_freq", "controller"),
+    "td3": ("hidden_sizes", "actor_lr", "critic_lr", "critic_weight_decay", "batch_size", "buffer_size", "discount", "tau",
+            "policy_noise", "noise_clip", "policy_freq", "start_steps", "expl_noise"),
+    "eecl": ("threshold", "max_exploration_reward", "reward_decay", "max_states"),
+}  # fmt: skip
+_LIFT_ONLY = ("horizon", "reward_shaping", "control_freq", "controller", "observation_set")
+_BONUS_FIELDS = frozenset(_SCHEMA1_GROUPS["eecl"]) | {"standardize"}
+#: Fields added after schema 1, each with its neutral value: the value that computes exactly what
+#: runs computed before the field existed. At that value a field is left out of the identity, so
+#: adding it renamed nothing; at any other value it joins the identity under "added".
+ADDED_FIELDS: dict[str, Any] = {
+    "observation_set": "robosuite-1.5.2",
+    "early_eval_every": 0,
+    "early_eval_until": 0,
+    "state_sample_every": 0,
+    "probe_thresholds": (),
+    "probe_thresholds_std": (),
+    "torch_threads": 1,  # the committed runs all trained with one torch thread
+    "standardize": False,
+}
+
+
+def canonical_identity(flat: dict[str, Any]) -> dict[str, Any]:
+    """The canonical form of a run's identity, from its fields by name (``RunConfig.flat``).
+
+    Fields that do not apply are dropped (bonus knobs for ``td3``, and ``decay-only`` reads only
+    r_max and gamma_e; Lift settings for other envs); schema-1 fields keep schema 1's nesting,
+    later fields at their neutral value are omitted, and the others go under ``"added"``.
+    """
+    flat = {k: list(v) if isinstance(v, tuple) else v for k, v in flat.items() if k not in NOT_IDENTITY}
+    unknown = set(flat) - {n for names in _SCHEMA1_GROUPS.values() for n in names} - set(ADDED_FIELDS)
+    if unknown:
+        raise ConfigError(f"identity: field(s) {', '.join(sorted(unknown))} need an identity rule (ADDED_FIELDS or NOT_IDENTITY)")
+    drop: set[str] = set()
+    if flat["method"] == "td3":
+        drop |= _BONUS_FIELDS
+    elif flat["method"] == "decay-only":
+        drop |= _BONUS_FIELDS - {"max_exploration_reward", "reward_decay"}
+    if flat["env"] != "Lift":
+        drop |= set(_LIFT_ONLY)
+    ident: dict[str, Any] = {}
+    for group, names in _SCHEMA1_GROUPS.items():
+        values = {n: flat[n] for n in names if n not in drop}
+        if group == "":
+            ident.update(values)
+        elif values:
+            ident[group] = values
+    added = {n: flat[n] for n, neutral in ADDED_FIELDS.items() if n not in drop and flat[n] != (list(neutral) if isinstance(neutral, tuple) else neutral)}
+    if added:
+        ident["added"] = added
+    return ident
+
+
+# -- validation ------------------------------------------------------------------------------
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _require_types(obj: object) -> None:
+    """Each field holds its declared type: integers stay integers (2.5 is refused, not truncated),
+    floats are finite real numbers (an int is accepted and stored as a float)."""
+    for f in dataclasses.fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        if f.type == "int":
+            _require(obj, f.name, _is_int(value), "an integer")
+        elif f.type == "float":
+            _require(obj, f.name, _is_real(value) and math.isfinite(value), "a finite number")
+            object.__setattr__(obj, f.name, float(value))
+        elif f.type == "bool":
+            _require(obj, f.name, isinstance(value, bool), "true or false")
+        elif f.type == "str":
+            _require(obj, f.name, isinstance(value, str), "a string")
+
+
 def _require(obj: object, name: str, ok: bool, expected: str) -> None:
     value = getattr(obj, name)
     if isinstance(value, float) and math.isnan(value):
         ok = False
     if not ok:
         raise ConfigError(f"{name} must be {expected}, got {value!r}")
-
-
-def _known(cls: type, d: dict[str, Any], where: str) -> dict[str, Any]:
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(d) - names)
-    if unknown:
-        raise ConfigError(f"unknown {where} field(s): {', '.join(unknown)}")
-    return d
 
 
 @cache

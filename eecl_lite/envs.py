@@ -25,9 +25,23 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from eecl_lite.config import ConfigError
+from eecl_lite.config import OBSERVATION_SETS, ConfigError
 
-__all__ = ["make_env", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout"]
+__all__ = ["make_env", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout", "OBSERVATION_PARTS"]
+
+#: The parts each observation set keeps, in robosuite's flat order (None: every enabled part).
+#: robosuite 1.4.0 (the authors' version; its robots/robot.py and single_arm.py) made
+#: joint_pos inactive ("we don't want to include the direct joint pos sensor outputs") and had
+#: neither joint_acc nor eef_quat_site; every part it had is computed the same way in 1.5.2.
+OBSERVATION_PARTS: dict[str, tuple[str, ...] | None] = {
+    "robosuite-1.5.2": None,
+    "robosuite-1.4.0": (
+        "cube_pos", "cube_quat", "gripper_to_cube_pos",
+        "robot0_joint_pos_cos", "robot0_joint_pos_sin", "robot0_joint_vel",
+        "robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "robot0_gripper_qvel",
+    ),
+}  # fmt: skip
+assert set(OBSERVATION_PARTS) == set(OBSERVATION_SETS)
 
 INSTALL_HINT = "robosuite is not installed; run `make setup` (or `pip install robosuite==1.5.2 'mujoco>=3.3,<3.4' h5py`)"
 
@@ -61,9 +75,17 @@ def check_env_id(env_id: str) -> None:
 class LiftEnv(gym.Wrapper):
     """robosuite's GymWrapper around Lift, with seeded resets and ``info['is_success']``."""
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, observation_set: str = "robosuite-1.5.2") -> None:
         super().__init__(env)
         self.robosuite_env = env.env  # GymWrapper keeps the robosuite environment here
+        self.observation_set = observation_set
+        full = _full_layout(self.robosuite_env, env.keys)
+        parts = OBSERVATION_PARTS[observation_set]
+        self.layout = full if parts is None else [p for p in full if p[0] in parts]
+        if parts is not None and [name for name, _ in self.layout] != list(parts):
+            raise RuntimeError(f"robosuite's observation lacks parts of {observation_set}: {sorted(set(parts) - {n for n, _ in full})}")
+        # Selecting entries copies them exactly, so a subset is bit for bit the same numbers.
+        self._keep = None if parts is None else np.concatenate([np.arange(o, o + n) for (name, n), o in zip(full, _offsets(full)) if name in parts])
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
@@ -71,12 +93,29 @@ class LiftEnv(gym.Wrapper):
             # sampler holds a reference to that generator, so it is reseeded in place.
             self.robosuite_env.rng.bit_generator.state = np.random.default_rng(int(seed)).bit_generator.state
         obs, info = self.env.reset()
-        return obs.astype(np.float32), info
+        return self._observe(obs), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
         info["is_success"] = bool(self.robosuite_env._check_success())
-        return obs.astype(np.float32), float(reward), bool(terminated), bool(truncated), info
+        return self._observe(obs), float(reward), bool(terminated), bool(truncated), info
+
+    def _observe(self, obs: np.ndarray) -> np.ndarray:
+        return (obs if self._keep is None else obs[self._keep]).astype(np.float32)
+
+
+def _full_layout(raw: Any, keys: list[str]) -> list[tuple[str, int]]:
+    """Every enabled part of robosuite's flat observation, in GymWrapper's order."""
+    values = raw._get_observations()
+    groups: dict[str, list[tuple[str, int]]] = {}
+    for name, observable in raw._observables.items():
+        if observable.is_enabled() and observable.is_active():
+            groups.setdefault(observable.modality, []).append((name, int(np.asarray(values[name]).size)))
+    return [part for key in keys for part in groups[key.removesuffix("-state")]]
+
+
+def _offsets(layout: list[tuple[str, int]]) -> list[int]:
+    return [int(o) for o in np.cumsum([0] + [n for _, n in layout])[:-1]]
 
 
 def make_env(
@@ -88,6 +127,7 @@ def make_env(
     controller: str = "BASIC",
     render_size: int | None = None,
     seed: int = 0,
+    observation_set: str = "robosuite-1.5.2",
 ) -> gym.Env:
     """Build an environment.
 
@@ -100,8 +140,11 @@ def make_env(
         ``env.render()`` frames from the front camera (needs ``MUJOCO_GL=egl`` or ``osmesa``).
     :param seed: Lift: seeds robosuite's generator at construction, which draws the cube's size.
         Without it robosuite draws from fresh OS entropy, and a resumed run would get another cube.
+    :param observation_set: Lift: which parts of robosuite's observation to keep (``OBSERVATION_PARTS``).
     """
     check_env_id(env_id)
+    if observation_set not in OBSERVATION_PARTS:
+        raise ConfigError(f"observation_set: unknown {observation_set!r}; choose one of {', '.join(OBSERVATION_PARTS)}")
     if env_id != "Lift":
         env = gym.make(env_id)
         if not isinstance(env.action_space, gym.spaces.Box):
@@ -136,8 +179,9 @@ def make_env(
     )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # GymWrapper builds float64 boxes; replaced below
-        env: gym.Env = LiftEnv(GymWrapper(raw))
-    env.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=env.observation_space.shape, dtype=np.float32)
+        env: gym.Env = LiftEnv(GymWrapper(raw), observation_set)
+    dim = sum(n for _, n in env.layout)
+    env.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
     env.action_space = gym.spaces.Box(*(b.astype(np.float32) for b in raw.action_spec), dtype=np.float32)
     return gym.wrappers.TimeLimit(env, max_episode_steps=horizon)
 
@@ -153,15 +197,10 @@ def observation_layout(env: gym.Env) -> list[tuple[str, int]]:
     """The named parts of a Lift observation in flat order, as ``(name, size)`` pairs.
 
     GymWrapper concatenates the ``object-state`` group, then ``robot0_proprio-state``; each group
-    is its enabled observables in robosuite's order (``robot0_joint_acc`` included).
+    is its enabled observables in robosuite's order (``robot0_joint_acc`` included in the
+    1.5.2 set); the observation set then keeps its parts.
     """
-    raw = env.get_wrapper_attr("robosuite_env")
-    values = raw._get_observations()
-    groups: dict[str, list[tuple[str, int]]] = {}
-    for name, observable in raw._observables.items():
-        if observable.is_enabled() and observable.is_active():
-            groups.setdefault(observable.modality, []).append((name, int(np.asarray(values[name]).size)))
-    layout = [part for key in env.get_wrapper_attr("keys") for part in groups[key.removesuffix("-state")]]
+    layout = env.get_wrapper_attr("layout")
     if sum(n for _, n in layout) != env.observation_space.shape[0]:
         raise RuntimeError("observation layout does not add up to the observation size")
-    return layout
+    return list(layout)

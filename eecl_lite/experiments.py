@@ -12,14 +12,19 @@ Profiles:
   seeds; 10,000 steps per run for the comparison and the variants (twice the paper's "5000 time
   steps"), 6,000 for the ablations; about two hours of training on two cores. Store
   ``data/runs`` (committed).
-* ``full`` -- room for the paper-scale study: 5 seeds, 500,000 steps, horizon 500, 10 evaluation
-  episodes. Not yet run.
+* ``study`` -- the book's published study (``study_runs``): Panda Lift with robosuite's own SAC
+  benchmark settings (horizon 500, dense reward, 20 Hz, OSC_POSE, ``hard_reset=False``) and the
+  authors' robosuite 1.4.0 observation set; 10 evaluation episodes every 20k steps and every 10k
+  over the first 100k; a pilot of 500k-step runs, a 200k-step headline with controls, 100k-step
+  ablations. Every run keeps a sample of its states and measures novelty with probe memories.
+  Its analysis plan is fixed in the book (``book/chapters/00_plan.md``) before its data exist.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,16 +48,47 @@ class Profile:
     start_steps: int = 1000
     ablation_steps: int | None = None
     """Budget of the ablation runs (None: ``total_steps``); see ``ablation``."""
+    observation_set: str = "robosuite-1.5.2"
+    early_eval_every: int = 0
+    early_eval_until: int = 0
+    state_sample_every: int = 0
+    probe_thresholds: tuple[float, ...] = ()
+    probe_thresholds_std: tuple[float, ...] = ()
+    checkpoint_every: int = 5000
+    milestone: int | None = None
+    """The sweep brings every run to this step before any goes further."""
 
 
 PROFILES: dict[str, Profile] = {
     "smoke": Profile(seeds=(0, 1), total_steps=600, eval_every=300, eval_episodes=1, horizon=100, start_steps=200),
     "quick": Profile(seeds=(0, 1, 2), total_steps=10_000, eval_every=2000, eval_episodes=3, horizon=200, ablation_steps=6000),
-    "full": Profile(seeds=(0, 1, 2, 3, 4), total_steps=500_000, eval_every=10_000, eval_episodes=10, horizon=500),
+    "study": Profile(
+        seeds=(0, 1, 2, 3, 4), total_steps=200_000, eval_every=20_000, eval_episodes=10, horizon=500, ablation_steps=100_000,
+        observation_set="robosuite-1.4.0", early_eval_every=10_000, early_eval_until=100_000, state_sample_every=50,
+        probe_thresholds=(0.1,), probe_thresholds_std=(2.4,), checkpoint_every=10_000, milestone=200_000,
+    ),  # fmt: skip
+    # The study's shape at smoke size: CI runs its sweep commands (status, pause, milestone) on it.
+    "study-smoke": Profile(
+        seeds=(0, 1), total_steps=400, eval_every=200, eval_episodes=1, horizon=100, start_steps=100, ablation_steps=200,
+        observation_set="robosuite-1.4.0", early_eval_every=100, early_eval_until=200, state_sample_every=50,
+        probe_thresholds=(0.1,), probe_thresholds_std=(2.4,), checkpoint_every=100, milestone=200,
+    ),  # fmt: skip
 }
 
 #: Where each profile's runs live, relative to the repository.
-STORES: dict[str, Path] = {"smoke": ROOT / "data" / "smoke", "quick": ROOT / "data" / "runs", "full": ROOT / "data" / "runs"}
+STORES: dict[str, Path] = {"smoke": ROOT / "data" / "smoke", "quick": ROOT / "data" / "runs", "study": ROOT / "data" / "runs",
+                           "study-smoke": ROOT / "data" / "smoke"}  # fmt: skip
+
+# -- the study's radii, read off data/novelty/random_actions.csv (python -m eecl_lite.novelty_scan;
+# tests/test_experiments.py checks them against it): the fraction of random-action states that
+# are novel is 50% at 2.4 on standardised 1.4.0 states, and 50% / 10% at 1.0 / 1.7 on raw ones;
+# at the paper's 0.1 every state is novel.
+SELECTIVE_EPS_STD = 2.4
+RAW_EPS_GRID = (0.1, 1.0, 1.7)
+PILOT_STEPS = 500_000
+#: gamma_e with a third, one and six times the paper's half-life (ln 0.5 / ln 0.997 = 231 novel states).
+DECAY_GRID = tuple(round(0.5 ** (1 / (f * math.log(0.5) / math.log(0.997))), 6) for f in (1 / 3, 1, 6))
+RMAX_GRID = (0.25, 0.75, 2.25)
 
 #: The values each ablation tries (the paper's value is the middle one).
 GRIDS: dict[str, tuple[float, ...]] = {
@@ -71,7 +107,12 @@ def _profile(name: str) -> Profile:
 def base_config(profile: str) -> RunConfig:
     """Panda Lift, dense reward, with the profile's budget and the paper's hyperparameters."""
     p = _profile(profile)
-    config = RunConfig(env="Lift", total_steps=p.total_steps, eval_every=p.eval_every, eval_episodes=p.eval_episodes, horizon=p.horizon)
+    config = RunConfig(
+        env="Lift", total_steps=p.total_steps, eval_every=p.eval_every, eval_episodes=p.eval_episodes, horizon=p.horizon,
+        observation_set=p.observation_set, early_eval_every=p.early_eval_every, early_eval_until=p.early_eval_until,
+        state_sample_every=p.state_sample_every, probe_thresholds=p.probe_thresholds, probe_thresholds_std=p.probe_thresholds_std,
+        checkpoint_every=p.checkpoint_every,
+    )  # fmt: skip
     return config.replace(start_steps=p.start_steps)
 
 
@@ -113,9 +154,46 @@ def variants(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> 
     return [base.replace(method=m, seed=s) for m in ("td3", "eecl", "eecl-authors-code") for s in _seeds(profile, seeds)]
 
 
+def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
+    """The study's runs as ``(group, config)``, in the order the sweep trains them.
+
+    1. ``pilot``: td3 and eecl, seeds 0-1, defined as ``PILOT_STEPS`` runs (the sweep brings them
+       to the milestone first); their prefixes are the headline's seeds 0-1.
+    2. ``headline``: td3, eecl, decay-only and EECL on standardised states at the selective
+       radius, seeds 0-4 at the profile's budget; eecl-authors-code seeds 0-2.
+    3. ``ablation``: 3 seeds at ``ablation_steps``: epsilon on raw states; r_max and gamma_e at the
+       selective radius on standardised states (middle values: the headline's runs, by prefix).
+    Within each group runs go seed by seed across methods, so a sweep cut short still gives
+    paired results. A longer run's first N steps are the shorter run (training never depends on
+    the budget), so each run is defined once, at the longest budget it serves.
+    """
+    p = _profile(profile)
+    base = base_config(profile)
+    pilot_steps = PILOT_STEPS if profile == "study" else 2 * p.total_steps
+    eps_std = SELECTIVE_EPS_STD
+    std = base.replace(method="eecl", standardize=True, threshold=eps_std)
+    short = budget(profile)
+    runs: list[tuple[str, RunConfig]] = []
+    for s in p.seeds[:2]:
+        runs += [("pilot", base.replace(method=m, seed=s, total_steps=pilot_steps)) for m in ("td3", "eecl")]
+    for s in p.seeds:
+        if s not in p.seeds[:2]:
+            runs += [("headline", base.replace(method=m, seed=s)) for m in ("td3", "eecl")]
+        runs += [("headline", base.replace(method="decay-only", seed=s)), ("headline", std.replace(seed=s))]
+        if s in p.seeds[:3]:
+            runs.append(("headline", base.replace(method="eecl-authors-code", seed=s)))
+    for s in p.seeds[:3]:
+        runs += [("ablation", base.replace(method="eecl", seed=s, threshold=e, total_steps=short)) for e in RAW_EPS_GRID if e != 0.1]
+        runs += [("ablation", std.replace(seed=s, max_exploration_reward=r, total_steps=short)) for r in RMAX_GRID if r != 0.75]
+        runs += [("ablation", std.replace(seed=s, reward_decay=g, total_steps=short)) for g in DECAY_GRID if g != 0.997]
+    return runs
+
+
 def all_runs(profile: str) -> list[RunConfig]:
     """Every run the book needs at ``profile``, without duplicates, headline comparison first
     (if a sweep is cut short, what it finished is the most useful part)."""
+    if profile.startswith("study"):
+        return list({c.run_id(): c for _, c in study_runs(profile)}.values())
     runs = comparison(profile) + variants(profile) + [c for k in GRIDS for c in ablation(k, profile)]
     return list({c.run_id(): c for c in runs}.values())
 
@@ -125,19 +203,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("profile", choices=list(PROFILES))
     parser.add_argument("--workers", type=int, default=2, help="training processes at once (default 2)")
     parser.add_argument("--store", type=Path, default=None, help="run store (default: the profile's)")
+    parser.add_argument("--checkpoint-dir", type=Path, default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
+    parser.add_argument("--milestone", type=int, default=None, help="bring every run to this step before any goes further (default: the profile's)")
     parser.add_argument("--list", action="store_true", help="print the runs and whether they are done, train nothing")
+    parser.add_argument("--status", action="store_true", help="runs done / in progress (step, steps/s, time left) / failed / not started")
+    parser.add_argument("--pause", action="store_true", help="ask every run of the store to stop at its next checkpoint (at an episode end); the sweep then exits")
+    parser.add_argument("--retry-failed", action="store_true", help="train failed runs again")
     args = parser.parse_args(argv)
-    from eecl_lite.store import ensure, is_done
+    if args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    from eecl_lite.sweep import pause, print_status, sweep
 
     store = args.store or STORES[args.profile]
     runs = all_runs(args.profile)
-    if args.list:
-        for c in runs:
-            print(("done   " if is_done(c, store) else "missing"), c.run_id(), dataclasses.asdict(c.eecl) if c.method != "td3" else "")
+    if args.pause:
+        return pause(store)
+    if args.status or args.list:
+        print_status(runs, store, args.checkpoint_dir)
         return 0
-    print(f"{sum(not is_done(c, store) for c in runs)} of {len(runs)} runs to train into {store}", flush=True)
-    ensure(runs, store, workers=args.workers)
-    return 0
+    milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
+    return sweep(runs, store, workers=args.workers, milestone=milestone, checkpoint_root=args.checkpoint_dir, retry_failed=args.retry_failed)
 
 
 if __name__ == "__main__":

@@ -1,16 +1,14 @@
 """The run store: find, train (what is missing) and load runs by their configs.
 
 Notebooks and sweeps describe the runs they need as ``RunConfig`` objects; ``ensure`` trains the
-missing ones, each in its own process with one torch thread (independent runs scale across cores
-that way, and a crash of one run does not take the others down), and ``load_evals`` /
-``load_episodes`` return tidy tables with the config fields as columns. A sweep that is killed
-resumes where it stopped: finished runs are skipped and unfinished ones continue from their last
-checkpoint.
+missing ones, each in its own process (independent runs scale across cores that way, and a crash
+of one run does not take the others down), and ``load_evals`` / ``load_episodes`` return tidy
+tables with the config fields as columns. A sweep that is stopped resumes where it stopped:
+finished runs are skipped and unfinished ones continue from their last checkpoint.
 """
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import subprocess
@@ -21,10 +19,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from eecl_lite.cli import EXIT_LOCKED, config_to_argv
+from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 
-__all__ = ["run_dir", "is_done", "is_locked", "ensure", "load_evals", "load_episodes", "load_results", "describe"]
+__all__ = ["run_dir", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
+           "load_results", "describe", "progress", "verify"]  # fmt: skip
 
 
 def run_dir(config: RunConfig, store: str | os.PathLike[str]) -> Path:
@@ -33,21 +32,25 @@ def run_dir(config: RunConfig, store: str | os.PathLike[str]) -> Path:
 
 
 def is_done(config: RunConfig, store: str | os.PathLike[str]) -> bool:
-    return (run_dir(config, store) / "result.json").exists()
+    return (run_dir(config, store) / rf.RESULT).exists()
+
+
+def is_failed(config: RunConfig, store: str | os.PathLike[str]) -> bool:
+    return (run_dir(config, store) / rf.FAILED).exists()
 
 
 def is_locked(config: RunConfig, store: str | os.PathLike[str]) -> bool:
     """True while some process (this sweep's or another's) is training ``config``."""
-    lock = run_dir(config, store) / ".lock"
-    if not lock.exists():
-        return False
-    with open(lock, "a") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return True
-        fcntl.flock(fh, fcntl.LOCK_UN)
-    return False
+    return rf.is_locked(run_dir(config, store))
+
+
+def progress(config: RunConfig, store: str | os.PathLike[str]) -> int:
+    """The step the run's committed logs reach: its total when finished, else the last evaluation."""
+    folder = run_dir(config, store)
+    if (folder / rf.RESULT).exists():
+        return int(json.loads((folder / rf.RESULT).read_text())["steps"])
+    evals = folder / rf.EVALS
+    return int(pd.read_csv(evals)["step"].max()) if evals.exists() else 0
 
 
 def ensure(
@@ -55,18 +58,29 @@ def ensure(
     store: str | os.PathLike[str],
     workers: int = 2,
     log_dir: str | os.PathLike[str] | None = None,
+    stop_at: int | None = None,
+    checkpoint_root: str | os.PathLike[str] | None = None,
 ) -> list[Path]:
     """Train every run of ``configs`` that ``store`` lacks, ``workers`` processes at a time.
 
-    A run that another process is already training (a second sweep, a run started by hand)
-    is waited for and counts against ``workers``, so the machine is never oversubscribed. Each
-    run's output goes to ``log_dir/<run_id>.log`` (default: the store), so notebooks stay clean.
-    Raises ``RuntimeError`` naming the runs that failed.
+    With ``stop_at`` each run is brought only to that step (a milestone: every run reaches it
+    before any goes further). A run that another process is already training is waited for and
+    counts against ``workers``, so the machine is never oversubscribed. Each run's output goes to
+    ``log_dir/<run_id>.log`` (default: the store), so notebooks stay clean. Stops starting runs
+    when the store's pause file appears. Raises ``RuntimeError`` naming the runs that failed.
     """
-    todo = [c for c in {c.run_id(): c for c in configs}.values() if not is_done(c, store)]
+    from eecl_lite.train import PAUSE_FILE
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    pause = Path(store) / PAUSE_FILE
+    reached = lambda c: stop_at is not None and progress(c, store) >= min(stop_at, c.total_steps)  # noqa: E731
+    todo = [c for c in {c.run_id(): c for c in configs}.values() if not is_done(c, store) and not is_failed(c, store) and not reached(c)]
     running: list[tuple[RunConfig, subprocess.Popen[bytes] | None, Path | None]] = []  # None: another process
     failed: list[str] = []
     while todo or running:
+        if pause.exists():
+            todo.clear()  # the running ones stop at their next checkpoint
         for config in [c for c in todo if is_locked(c, store)]:
             todo.remove(config)
             running.append((config, None, None))
@@ -74,7 +88,11 @@ def ensure(
             config = todo.pop(0)
             log = Path(log_dir or store) / f"{config.run_id()}.log"
             log.parent.mkdir(parents=True, exist_ok=True)
-            cmd = [sys.executable, "-m", "eecl_lite", "train", *config_to_argv(config), "--out", str(store), "--no-progress"]
+            cmd = [sys.executable, "-m", "eecl_lite", "train", *config.to_argv(), "--out", str(store), "--no-progress"]
+            if stop_at is not None:
+                cmd += ["--stop-at", str(stop_at)]
+            if checkpoint_root is not None:
+                cmd += ["--checkpoint-dir", str(checkpoint_root)]
             with open(log, "ab") as fh:
                 running.append((config, subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT), log))
         time.sleep(0.2 if all(proc is not None for _, proc, _ in running) else 2.0)
@@ -83,13 +101,13 @@ def ensure(
             if proc is None:
                 if not is_locked(config, store):
                     running.remove(item)
-                    if not is_done(config, store):
+                    if not is_done(config, store) and not pause.exists() and not reached(config):
                         todo.insert(0, config)  # the other process stopped early: train it here
             elif proc.poll() is not None:
                 running.remove(item)
-                if proc.returncode == EXIT_LOCKED:  # another process got there first: wait for it
+                if proc.returncode == rf.EXIT_LOCKED:  # another process got there first: wait for it
                     running.append((config, None, None))
-                elif proc.returncode != 0:
+                elif proc.returncode not in (0, rf.EXIT_PAUSED):
                     failed.append(f"{config.run_id()} (exit {proc.returncode}, see {log})")
     if failed:
         raise RuntimeError("runs failed: " + "; ".join(failed))
@@ -97,35 +115,57 @@ def ensure(
 
 
 def _config_columns(config: RunConfig) -> dict[str, object]:
-    """Flat description of a run for tables: run fields plus TD3/EECL fields by their own names."""
-    d = config.to_dict()
-    flat = {k: v for k, v in d.items() if k not in ("td3", "eecl")}
-    flat.update(d["eecl"])
+    """Flat description of a run for tables: every field by its own name, and the run id."""
+    flat = config.flat()
     flat["run_id"] = config.run_id()
     return flat
 
 
-def _load(configs: Iterable[RunConfig], store: str | os.PathLike[str], name: str) -> pd.DataFrame:
+def verify(config: RunConfig, store: str | os.PathLike[str]) -> str:
+    """'verified' when a finished run's logs match the hashes its result.json records,
+    'unverified' for runs finished before hashes were recorded; raises naming a changed file."""
+    folder = run_dir(config, store)
+    recorded = json.loads((folder / rf.RESULT).read_text()).get("log_sha256")
+    if recorded is None:
+        return "unverified"
+    now = rf.log_hashes(folder)
+    for name, digest in recorded.items():
+        if now.get(name) != digest:
+            raise ValueError(f"{folder / name} does not match the hash its result.json records: the log was changed or lost after the run finished")
+    return "verified"
+
+
+def _load(configs: Iterable[RunConfig], store: str | os.PathLike[str], name: str, partial: bool = False) -> pd.DataFrame:
     frames = []
     for config in configs:
         path = run_dir(config, store) / name
-        if not is_done(config, store):
-            raise FileNotFoundError(f"run {config.run_id()} is not finished in {store}; call ensure() first")
+        done = is_done(config, store)
+        if done:
+            verify(config, store)
+        elif not partial or not path.exists():
+            raise FileNotFoundError(f"run {config.run_id()} is not finished in {store}; run the sweep (make sweep) first")
         df = pd.read_csv(path)
         for k, v in _config_columns(config).items():
             df[k] = v if not isinstance(v, tuple) else str(v)
+        df["finished"] = done
         frames.append(df)
     return pd.concat(frames, ignore_index=True)
 
 
-def load_evals(configs: Iterable[RunConfig], store: str | os.PathLike[str]) -> pd.DataFrame:
-    """All evaluation rows of the given (finished) runs, with their config fields as columns."""
-    return _load(configs, store, "evals.csv")
+def load_evals(configs: Iterable[RunConfig], store: str | os.PathLike[str], partial: bool = False) -> pd.DataFrame:
+    """All evaluation rows of the given runs, with their config fields as columns; with
+    ``partial``, unfinished runs contribute the prefix their logs hold (column ``finished``)."""
+    return _load(configs, store, rf.EVALS, partial)
 
 
-def load_episodes(configs: Iterable[RunConfig], store: str | os.PathLike[str]) -> pd.DataFrame:
-    """All training-episode rows of the given (finished) runs, with their config fields."""
-    return _load(configs, store, "episodes.csv")
+def load_eval_episodes(configs: Iterable[RunConfig], store: str | os.PathLike[str], partial: bool = False) -> pd.DataFrame:
+    """One row per evaluation episode (return, success streaks) of the given runs."""
+    return _load(configs, store, rf.EVAL_EPISODES, partial)
+
+
+def load_episodes(configs: Iterable[RunConfig], store: str | os.PathLike[str], partial: bool = False) -> pd.DataFrame:
+    """All training-episode rows of the given runs, with their config fields."""
+    return _load(configs, store, rf.EPISODES, partial)
 
 
 def load_results(configs: Iterable[RunConfig], store: str | os.PathLike[str]) -> pd.DataFrame:
@@ -133,10 +173,12 @@ def load_results(configs: Iterable[RunConfig], store: str | os.PathLike[str]) ->
     rows = []
     for config in configs:
         folder = run_dir(config, store)
-        result = json.loads((folder / "result.json").read_text())
-        prov = json.loads((folder / "config.json").read_text())["provenance"]
-        rows.append({**_config_columns(config), **{k: v for k, v in result.items() if k != "time_s"},
+        result = json.loads((folder / rf.RESULT).read_text())
+        meta = json.loads((folder / rf.CONFIG).read_text())
+        prov = meta["provenance"]
+        rows.append({**_config_columns(config), **{k: v for k, v in result.items() if k not in ("time_s", "log_sha256")},
                      **{f"time_{k}_s": v for k, v in result["time_s"].items()},
+                     "algorithm_version": meta.get("algorithm_version", 1), "logs": verify(config, store),
                      "git_commit": prov["git_commit"], "machine": prov["machine"]})  # fmt: skip
     return pd.DataFrame(rows)
 
@@ -144,7 +186,7 @@ def load_results(configs: Iterable[RunConfig], store: str | os.PathLike[str]) ->
 def describe(store: str | os.PathLike[str]) -> pd.DataFrame:
     """Every finished run in ``store``: its config and result, whatever produced it."""
     configs = []
-    for cfg_path in sorted(Path(store).glob("*/config.json")):
-        if (cfg_path.parent / "result.json").exists():
+    for cfg_path in sorted(Path(store).glob(f"*/{rf.CONFIG}")):
+        if (cfg_path.parent / rf.RESULT).exists():
             configs.append(RunConfig.from_dict(json.loads(cfg_path.read_text())["config"]))
     return load_results(configs, store) if configs else pd.DataFrame()

@@ -13,6 +13,7 @@ import pytest
 
 from eecl_lite import RunConfig
 from eecl_lite.cli import config_to_argv
+from tests.conftest import checkpoint_files
 from eecl_lite.train import EPISODE_COLUMNS, EVAL_COLUMNS, train
 
 
@@ -35,7 +36,7 @@ def test_run_folder_has_config_logs_and_result(tmp_path):
     episodes = pd.read_csv(folder / "episodes.csv")
     assert list(episodes.columns) == EPISODE_COLUMNS and episodes["step"].tolist() == [200, 400, 600, 800]
     assert (folder / "result.json").exists() and (folder / "policy.pt").exists()
-    assert not (folder / "checkpoint.pt").exists()
+    assert not (folder / "checkpoint.pt").exists() and not checkpoint_files(tmp_path, config.run_id())
 
 
 def test_same_seed_twice_gives_identical_logs(tmp_path):
@@ -84,7 +85,7 @@ def test_kill_9_then_resume_gives_the_uninterrupted_logs(tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     folder = store / config.run_id()
     deadline = time.time() + 120
-    while not (folder / "checkpoint.pt").exists() or len(pd.read_csv(folder / "evals.csv")) < 5:
+    while not checkpoint_files(store, config.run_id()) or len(pd.read_csv(folder / "evals.csv")) < 5:
         assert proc.poll() is None, "training ended before it could be killed"
         assert time.time() < deadline
         time.sleep(0.05)
@@ -131,7 +132,7 @@ def test_lift_run_killed_halfway_resumes_to_the_uninterrupted_logs(tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     folder = store / config.run_id()
     deadline = time.time() + 1800
-    while not (folder / "checkpoint.pt").exists() or len(pd.read_csv(folder / "episodes.csv")) < 6:  # 1500 steps
+    while not checkpoint_files(store, config.run_id()) or len(pd.read_csv(folder / "episodes.csv")) < 6:  # 1500 steps
         assert proc.poll() is None and time.time() < deadline
         time.sleep(0.5)
     os.kill(proc.pid, signal.SIGKILL)

@@ -1,0 +1,102 @@
+"""Exploration bonuses behind one small protocol, and the modules each method uses.
+
+A bonus module scores each state it is shown (``bonus(state) -> float``; it may remember the
+state), counts what it found new (``n_novel``) and saves and restores itself exactly
+(``state_dict`` / ``load_state_dict``). ``EECL`` is one; ``DecayOnly`` is the control that pays
+EECL's schedule at every step with no novelty test; a module with ``r_max = 0`` only measures.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+
+from eecl_lite.config import RunConfig
+from eecl_lite.eecl import EECL
+from eecl_lite.standardize import Standardizer
+
+__all__ = ["Bonus", "DecayOnly", "OnStandardized", "bonus_modules", "probe_modules", "AUTHORS_SECOND_MODULE"]
+
+#: The second EECL module that the authors' ``main.py`` builds (r_max, decay).
+AUTHORS_SECOND_MODULE = {"max_exploration_reward": 0.5, "reward_decay": 0.999}
+
+
+class Bonus(Protocol):
+    n_novel: int
+
+    def bonus(self, state: np.ndarray) -> float: ...
+    def state_dict(self) -> dict[str, Any]: ...
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+class DecayOnly:
+    """r_max * gamma_e**t at the t-th call (t = 0, 1, ...): EECL's schedule when every state is
+    novel, i.e. a time-decaying reward offset that ignores the state."""
+
+    def __init__(self, max_exploration_reward: float, reward_decay: float) -> None:
+        self.max_exploration_reward, self.reward_decay = float(max_exploration_reward), float(reward_decay)
+        self.n_novel = 0
+
+    def bonus(self, state: np.ndarray) -> float:
+        r_e = self.max_exploration_reward * self.reward_decay**self.n_novel
+        self.n_novel += 1
+        return r_e
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"n_novel": self.n_novel}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        n = state["n_novel"]
+        if not isinstance(n, (int, np.integer)) or n < 0:
+            raise ValueError(f"DecayOnly state: n_novel must be a non-negative integer, got {n!r}")
+        self.n_novel = int(n)
+
+
+class OnStandardized:
+    """A module that is shown standardised states (``eecl_lite.standardize``) instead of raw ones."""
+
+    def __init__(self, module: EECL, standardizer: Standardizer) -> None:
+        self.module, self.standardizer = module, standardizer
+
+    @property
+    def n_novel(self) -> int:
+        return self.module.n_novel
+
+    def bonus(self, state: np.ndarray) -> float:
+        return self.module.bonus(self.standardizer(state))
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.module.state_dict()
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.module.load_state_dict(state)
+
+
+def _eecl(config: RunConfig, state_dim: int, **changes: Any) -> Bonus:
+    e = config.eecl
+    knobs = {"threshold": e.threshold, "max_exploration_reward": e.max_exploration_reward, "reward_decay": e.reward_decay,
+             "max_states": e.max_states, **changes}  # fmt: skip
+    module = EECL(state_dim, **knobs)
+    return OnStandardized(module, Standardizer(config.observation_set, state_dim)) if e.standardize else module
+
+
+def bonus_modules(config: RunConfig, state_dim: int) -> list[Bonus]:
+    """The modules whose bonuses are summed into the stored reward (none for td3)."""
+    if config.method == "eecl":
+        return [_eecl(config, state_dim)]
+    if config.method == "eecl-authors-code":
+        return [_eecl(config, state_dim), _eecl(config, state_dim, **AUTHORS_SECOND_MODULE)]
+    if config.method == "decay-only":
+        return [DecayOnly(config.eecl.max_exploration_reward, config.eecl.reward_decay)]
+    return []
+
+
+def probe_modules(config: RunConfig, state_dim: int) -> dict[str, Bonus]:
+    """Memories that measure novel-state discovery and pay nothing, by log column name."""
+    probes: dict[str, Bonus] = {}
+    for eps in config.probe_thresholds:
+        probes[f"novel_raw_{eps!r}"] = EECL(state_dim, eps, 0.0, 1.0, config.eecl.max_states)
+    for eps in config.probe_thresholds_std:
+        probes[f"novel_std_{eps!r}"] = OnStandardized(EECL(state_dim, eps, 0.0, 1.0, config.eecl.max_states), Standardizer(config.observation_set, state_dim))
+    return probes

@@ -1,0 +1,184 @@
+"""A run's folder in the store: its file names, atomic writes, the lock and the provenance.
+
+One run is one folder ``<store>/<run_id>`` holding logs only (committed to git):
+
+* ``config.json`` -- the config, the command that reruns it, provenance, the algorithm version;
+* ``evals.csv``, ``eval_episodes.csv``, ``episodes.csv`` -- the logs, a deterministic function of
+  the config (no wall-clock columns), so one run trained twice gives byte-identical files;
+* ``states.npy`` -- a float16 sample of the visited training states (when the config asks);
+* ``result.json`` once finished (with the SHA-256 of every log), or ``failed.json`` if it diverged.
+
+Checkpoints live elsewhere (``eecl_lite.checkpoints``), outside the work tree.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import fcntl
+import hashlib
+import io
+import json
+import math
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ALGORITHM_VERSION", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
+    "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
+    "commit", "provenance", "log_hashes",
+]  # fmt: skip
+
+#: Bumped by hand exactly when the golden run's hashes change on purpose
+#: (tests/test_golden.py): runs recorded with an older version compute other numbers.
+ALGORITHM_VERSION = 2
+# 1: every run committed before versioning (config.json without "algorithm_version").
+# 2: observation sets, early evaluations, visited-state samples, probes, per-episode evaluations.
+
+CONFIG, EVALS, EVAL_EPISODES, EPISODES = "config.json", "evals.csv", "eval_episodes.csv", "episodes.csv"
+STATES, RESULT, FAILED, LOCK = "states.npy", "result.json", "failed.json", ".lock"
+#: The logs a finished run's result.json records the hashes of (those that exist).
+LOG_FILES = (EVALS, EVAL_EPISODES, EPISODES, STATES)
+
+#: Exit statuses of ``python -m eecl_lite train`` besides 0 (finished) and 2 (bad input).
+EXIT_LOCKED = 75  # another process is training this run (EX_TEMPFAIL)
+EXIT_PAUSED = 76  # stopped at a checkpoint on request (pause file, --stop-at); resume by rerunning
+EXIT_FAILED = 3  # the run diverged; failed.json says where
+
+
+class RunLocked(RuntimeError):
+    """Another process holds the run's lock (it is training that run now)."""
+
+
+@contextlib.contextmanager
+def exclusive(run_dir: Path) -> Iterator[None]:
+    """Hold a lock on the run folder so two processes never train the same run."""
+    with open(run_dir / LOCK, "a") as fh:
+        for _ in range(10):  # a sweep may be probing the lock for a moment (is_locked)
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                time.sleep(0.2)
+        else:
+            raise RunLocked(f"run {run_dir.name} is being trained by another process")
+        yield
+
+
+def is_locked(run_dir: Path) -> bool:
+    """True while some process is training the run of ``run_dir``."""
+    lock = run_dir / LOCK
+    if not lock.exists():
+        return False
+    with open(lock, "a") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return True
+        fcntl.flock(fh, fcntl.LOCK_UN)
+    return False
+
+
+# -- writing ----------------------------------------------------------------------------------
+def write_csv(path: Path, rows: list[dict[str, Any]], columns: list[str]) -> None:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(path, buf.getvalue().encode())
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Strict JSON (NaN and infinity are written as null), atomically."""
+    atomic_write(path, (json.dumps(_strict(obj), indent=2, sort_keys=True, allow_nan=False) + "\n").encode())
+
+
+def _strict(obj: Any) -> Any:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_strict(v) for v in obj]
+    return obj
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write to a temporary file and rename it over ``path``: readers never see half a file.
+    A failed write leaves no temporary file behind (a full disk must not stay full)."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+        commit(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def commit(tmp: Path, path: Path) -> None:
+    """fsync ``tmp``, rename it over ``path``, fsync the folder: the rename survives a crash."""
+    with open(tmp, "rb+") as fh:
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+    fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def log_hashes(run_dir: Path) -> dict[str, str]:
+    """SHA-256 of each log file the run has (recorded in result.json, checked on load)."""
+    return {name: hashlib.sha256((run_dir / name).read_bytes()).hexdigest() for name in LOG_FILES if (run_dir / name).exists()}
+
+
+# -- provenance -------------------------------------------------------------------------------
+def provenance() -> dict[str, Any]:
+    """Package versions, machine, thread counts in effect and git commit: where a number came from."""
+    from importlib import metadata
+
+    import torch
+    from threadpoolctl import threadpool_info
+
+    versions = {}
+    for pkg in ("eecl_lite", "torch", "numpy", "gymnasium", "robosuite", "mujoco", "scipy"):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    root = Path(__file__).resolve().parent.parent
+    commit_id = _git(root, "rev-parse", "HEAD")
+    dirty = _git(root, "status", "--porcelain", "--untracked-files=no")
+    return {
+        "versions": versions,
+        "python": platform.python_version(),
+        "machine": f"{platform.system()} {platform.machine()}, {_cpu_model()}, {os.cpu_count()} cores",
+        "torch_threads": torch.get_num_threads(),
+        # Every thread pool loaded in the process (numpy's OpenBLAS, torch's OpenMP), as in effect.
+        "thread_pools": sorted({f"{p['internal_api']}:{p['num_threads']}" for p in threadpool_info()}),
+        "git_commit": commit_id,
+        "git_dirty": bool(dirty) if commit_id else None,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def _git(root: Path, *args: str) -> str | None:
+    try:
+        out = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def _cpu_model() -> str:
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or "unknown CPU"

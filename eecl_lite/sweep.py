@@ -1,0 +1,101 @@
+"""Sweep operations for work that spans many sittings: run, bring to a milestone, pause, status.
+
+``sweep`` trains every missing run of a list (``store.ensure``), first bringing each to the
+milestone step if one is given, so a sweep cut short leaves every run comparable at that step.
+``pause`` asks every run training into the store to stop at its next episode end with a
+checkpoint (the pause file); the sweep then starts nothing new and exits. Running the sweep again
+clears the pause and resumes every run from its checkpoint. ``print_status`` shows each run's state.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from eecl_lite import checkpoints
+from eecl_lite import run_folder as rf
+from eecl_lite.config import RunConfig
+from eecl_lite.store import ensure, is_done, is_failed, is_locked, progress, run_dir
+
+__all__ = ["sweep", "pause", "status", "print_status"]
+
+
+def sweep(
+    runs: Sequence[RunConfig],
+    store: str | os.PathLike[str],
+    workers: int = 2,
+    milestone: int | None = None,
+    checkpoint_root: str | os.PathLike[str] | None = None,
+    retry_failed: bool = False,
+) -> int:
+    """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets. Exit status 0."""
+    from eecl_lite.train import PAUSE_FILE
+
+    pause_file = Path(store) / PAUSE_FILE
+    pause_file.unlink(missing_ok=True)  # starting the sweep is how a pause ends
+    if retry_failed:
+        for c in runs:
+            if is_failed(c, store):
+                (run_dir(c, store) / rf.FAILED).replace(run_dir(c, store) / "failed.previous.json")
+                checkpoints.discard(checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root))
+    todo = [c for c in runs if not is_done(c, store)]
+    print(f"{len(todo)} of {len(runs)} runs to train into {store}", flush=True)
+    stages = [milestone, None] if milestone is not None and any(c.total_steps > milestone for c in todo) else [None]
+    for stop_at in stages:
+        if stop_at is not None:
+            print(f"milestone: every run to step {stop_at} first", flush=True)
+        ensure(todo, store, workers=workers, stop_at=stop_at, checkpoint_root=checkpoint_root)
+        if pause_file.exists():
+            print("paused: every run stopped at a checkpoint; run the sweep again to resume", flush=True)
+            return 0
+    failed = [c.run_id() for c in runs if is_failed(c, store)]
+    if failed:
+        print(f"{len(failed)} run(s) failed (see their failed.json; retry with --retry-failed): {', '.join(failed)}")
+    return 0
+
+
+def pause(store: str | os.PathLike[str]) -> int:
+    """Create the pause file; wait until no run in ``store`` is training, then return 0."""
+    from eecl_lite.train import PAUSE_FILE
+
+    Path(store).mkdir(parents=True, exist_ok=True)
+    (Path(store) / PAUSE_FILE).touch()
+    print("pause requested: each run stops at its next episode end with a checkpoint", flush=True)
+    while any(rf.is_locked(d) for d in Path(store).iterdir() if d.is_dir()):
+        time.sleep(1.0)
+    print("paused: no run is training", flush=True)
+    return 0
+
+
+def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> list[dict]:
+    """One row per run: state (done, running, paused, failed, not started), step, steps/s, time left."""
+    rows = []
+    for c in runs:
+        live = checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root) / "status.json"
+        info = json.loads(live.read_text()) if live.exists() else {}
+        step = info.get("step", progress(c, store))
+        rate = info.get("steps_per_s")
+        if is_done(c, store):
+            state, step, rate = "done", c.total_steps, None
+        elif is_failed(c, store):
+            state = "failed"
+        elif is_locked(c, store):
+            state = "running"
+        else:
+            state = "paused" if step else "not started"
+        left = (c.total_steps - step) / rate if rate and state == "running" else None
+        rows.append({"run_id": c.run_id(), "state": state, "step": step, "total_steps": c.total_steps, "steps_per_s": rate, "eta_s": left})
+    return rows
+
+
+def print_status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> None:
+    rows = status(runs, store, checkpoint_root)
+    for r in rows:
+        rate = f"{r['steps_per_s']:6.1f} steps/s" if r["steps_per_s"] else " " * 13
+        eta = f"{r['eta_s'] / 3600:6.1f} h left" if r["eta_s"] is not None else ""
+        print(f"{r['state']:<12}{r['step']:>9,}/{r['total_steps']:<9,} {rate}  {eta:<12} {r['run_id']}")
+    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "paused", "failed", "not started")}
+    print(", ".join(f"{n} {s}" for s, n in counts.items()) + f" of {len(rows)} runs; store {store}")
