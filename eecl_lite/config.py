@@ -298,7 +298,8 @@ def canonical_identity(flat: dict[str, Any]) -> dict[str, Any]:
             ident.update(values)
         elif values:
             ident[group] = values
-    added = {n: flat[n] for n, neutral in ADDED_FIELDS.items() if n not in drop and flat[n] != (list(neutral) if isinstance(neutral, tuple) else neutral)}
+    neutral = {n: list(v) if isinstance(v, tuple) else v for n, v in ADDED_FIELDS.items()}
+    added = {n: flat[n] for n in neutral if n in flat and n not in drop and flat[n] != neutral[n]}
     if added:
         ident["added"] = added
     return ident

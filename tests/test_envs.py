@@ -94,3 +94,21 @@ def test_lift_construction_seed_fixes_the_cube_size():
 
     np.testing.assert_array_equal(cube_half_size(3), cube_half_size(3))
     assert not np.array_equal(cube_half_size(3), cube_half_size(4))
+
+
+def test_robosuite_1_4_0_observation_set_is_the_exact_subset_of_the_full_observation():
+    """42 entries, the parts robosuite 1.4.0 had, bit for bit those of the 1.5.2 observation."""
+    from eecl_lite.envs import OBSERVATION_PARTS, observation_layout
+
+    full, small = make_env("Lift", horizon=20, seed=3), make_env("Lift", horizon=20, seed=3, observation_set="robosuite-1.4.0")
+    assert small.observation_space.shape == (42,)
+    assert [name for name, _ in observation_layout(small)] == list(OBSERVATION_PARTS["robosuite-1.4.0"])
+    keep = small.get_wrapper_attr("_keep")
+    a, _ = full.reset(seed=5)
+    b, _ = small.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        assert np.array_equal(a[keep], b)
+        action = rng.uniform(-1, 1, 7).astype(np.float32)
+        a, *_ = full.step(action)
+        b, *_ = small.step(action)

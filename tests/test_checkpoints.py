@@ -1,0 +1,104 @@
+"""Checkpoints outside the work tree: found again by a fresh clone, two kept, damage healed."""
+
+import shutil
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from eecl_lite import RunConfig
+from eecl_lite.checkpoints import checkpoint_dir, store_key
+from eecl_lite.train import train
+from tests.conftest import checkpoint_files
+
+
+def pendulum(**changes):
+    base = RunConfig(env="Pendulum-v1", method="eecl", seed=0, total_steps=1000, eval_every=200, eval_episodes=1, checkpoint_every=200)
+    return base.replace(hidden_sizes=(32, 32), start_steps=200, batch_size=32, buffer_size=10_000, **changes)
+
+
+def logs(folder):
+    return {n: (folder / n).read_bytes() for n in ("evals.csv", "episodes.csv", "eval_episodes.csv")}
+
+
+@pytest.fixture
+def reference(tmp_path):
+    return logs(train(pendulum(), tmp_path / "reference"))
+
+
+def test_checkpoints_live_outside_the_store_and_the_last_two_are_kept(tmp_path):
+    store = tmp_path / "store"
+    folder = train(pendulum(), store, stop_at=800)
+    assert not (folder / "result.json").exists() and not list(folder.glob("*.pt"))
+    assert [p.name for p in checkpoint_files(store, pendulum().run_id())] == ["checkpoint-600.pt", "checkpoint-800.pt"]
+
+
+def test_fresh_clone_on_the_same_machine_resumes_from_the_checkpoint_directory(tmp_path, reference):
+    """Two clones of one repository: the second resumes what the first checkpointed."""
+    first, second = tmp_path / "clone1", tmp_path / "clone2"
+    for clone in (first, second):
+        subprocess.run(["git", "init", "-q", str(clone)], check=True)
+    assert store_key(first / "data" / "runs") == store_key(second / "data" / "runs") == "data-runs"
+    config = pendulum()
+    folder = train(config, first / "data" / "runs", stop_at=600)
+    shutil.copytree(folder, second / "data" / "runs" / folder.name)  # what a commit carries: the logs
+    (second / "data" / "runs" / folder.name / "config.json").unlink()  # even without config.json
+    resumed = train(config, second / "data" / "runs")
+    assert logs(resumed) == reference
+    assert (resumed / "config.json").exists()
+    assert not checkpoint_dir(second / "data" / "runs", config.run_id()).exists()  # a finished run's are removed
+
+
+def test_checkpoint_in_the_run_folder_is_adopted_once_and_moved(tmp_path, reference):
+    store = tmp_path / "store"
+    config = pendulum()
+    folder = train(config, store, stop_at=400)
+    newest = checkpoint_files(store, config.run_id())[-1]
+    shutil.move(str(newest), folder / "checkpoint.pt")  # where earlier versions kept it
+    for older in checkpoint_files(store, config.run_id()):
+        older.unlink()
+    assert logs(train(config, store)) == reference
+    assert not (folder / "checkpoint.pt").exists()
+
+
+@pytest.mark.parametrize("damage", [b"", b"garbage" * 10, "truncate"])
+def test_damaged_checkpoint_is_set_aside_and_the_previous_one_resumes(tmp_path, reference, damage, capfd):
+    store = tmp_path / "store"
+    config = pendulum()
+    train(config, store, stop_at=600)
+    newest = checkpoint_files(store, config.run_id())[-1]
+    data = newest.read_bytes()
+    newest.write_bytes(data[: len(data) // 2] if damage == "truncate" else damage)
+    train(config, store, stop_at=600)  # resumes from step 400, the previous checkpoint
+    err = capfd.readouterr().err
+    assert str(newest) in err and "damaged" in err
+    assert newest.with_name(newest.name + ".damaged").exists()
+    assert logs(train(config, store)) == reference
+
+
+def test_every_checkpoint_damaged_restarts_from_zero_saying_so(tmp_path, reference, capfd):
+    store = tmp_path / "store"
+    config = pendulum()
+    train(config, store, stop_at=600)
+    for path in checkpoint_files(store, config.run_id()):
+        path.write_bytes(b"")
+    assert logs(train(config, store)) == reference
+    assert "restarts from step 0" in capfd.readouterr().err
+
+
+def test_cli_resume_with_a_damaged_checkpoint_prints_no_traceback(tmp_path):
+    store = tmp_path / "store"
+    config = pendulum()
+    train(config, store, stop_at=600)
+    checkpoint_files(store, config.run_id())[-1].write_bytes(b"not a checkpoint")
+    out = subprocess.run([sys.executable, "-m", "eecl_lite", "train", *config.to_argv(), "--out", str(store), "--no-progress"],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert out.returncode == 0 and "Traceback" not in out.stderr and "damaged" in out.stderr
+
+
+def test_checkpoint_holds_the_config_json(tmp_path):
+    store = tmp_path / "store"
+    train(pendulum(), store, stop_at=400)
+    state = torch.load(checkpoint_files(store, pendulum().run_id())[-1], weights_only=False)
+    assert state["meta"]["run_id"] == pendulum().run_id()

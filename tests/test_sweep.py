@@ -1,0 +1,82 @@
+"""Sweeps over many sittings: milestones, a clean pause, a status view, one BLAS thread."""
+
+import json
+import subprocess
+import sys
+import time
+
+import pytest
+
+from eecl_lite import RunConfig
+from eecl_lite.experiments import all_runs
+from eecl_lite.store import ensure, is_done, progress
+from eecl_lite.sweep import status, sweep
+from eecl_lite.train import train
+from tests.conftest import checkpoint_files
+
+
+def pendulum(seed=0):
+    base = RunConfig(env="Pendulum-v1", method="eecl", seed=seed, total_steps=800, eval_every=200, eval_episodes=1, checkpoint_every=400)
+    return base.replace(hidden_sizes=(32, 32), start_steps=200, batch_size=32, buffer_size=10_000)
+
+
+def test_milestone_brings_every_run_to_its_step_and_no_further(tmp_path):
+    runs = [pendulum(0), pendulum(1)]
+    ensure(runs, tmp_path, workers=2, stop_at=400)
+    assert [progress(c, tmp_path) for c in runs] == [400, 400] and not any(is_done(c, tmp_path) for c in runs)
+    assert [s["state"] for s in status(runs, tmp_path)] == ["paused", "paused"]
+
+
+def test_sweep_through_a_milestone_gives_the_uninterrupted_logs(tmp_path):
+    runs = [pendulum(0), pendulum(1)]
+    assert sweep(runs, tmp_path / "swept", workers=2, milestone=400) == 0
+    for c in runs:
+        a, b = tmp_path / "swept" / c.run_id(), train(c, tmp_path / "direct")
+        for name in ("evals.csv", "episodes.csv", "eval_episodes.csv"):
+            assert (a / name).read_bytes() == (b / name).read_bytes()
+    assert [s["state"] for s in status(runs, tmp_path / "swept")] == ["done", "done"]
+
+
+def test_pause_stops_the_smoke_study_at_checkpoints_and_the_status_shows_it(tmp_path):
+    store = tmp_path / "store"
+    cmd = [sys.executable, "-m", "eecl_lite.experiments", "study-smoke", "--store", str(store), "--workers", "1"]
+    sweep_proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    first = all_runs("study-smoke")[0]
+    deadline = time.time() + 300
+    while not checkpoint_files(store, first.run_id()):
+        assert sweep_proc.poll() is None and time.time() < deadline
+        time.sleep(0.2)
+    paused = subprocess.run(cmd[:4] + ["--store", str(store), "--pause"], capture_output=True, text=True, timeout=300)
+    assert paused.returncode == 0 and "paused: no run is training" in paused.stdout
+    assert sweep_proc.wait(timeout=60) == 0 and "paused" in sweep_proc.stdout.read()
+    shown = subprocess.run(cmd[:4] + ["--store", str(store), "--status"], capture_output=True, text=True, timeout=60)
+    lines = shown.stdout.splitlines()
+    assert lines[0].startswith("paused") and first.run_id() in lines[0]
+    assert "not started" in lines[-2] and "1 paused" in lines[-1]
+    assert progress(first, store) >= 100 and not is_done(first, store)
+
+
+def test_workers_below_one_are_refused():
+    out = subprocess.run([sys.executable, "-m", "eecl_lite.experiments", "smoke", "--workers", "0"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--workers must be >= 1" in out.stderr and "Traceback" not in out.stderr
+    with pytest.raises(ValueError, match="workers"):
+        ensure([pendulum()], "unused", workers=0)
+
+
+def test_training_process_runs_one_blas_and_one_torch_thread(tmp_path):
+    """Asserted from inside the process: config.json records the thread pools in effect."""
+    config = pendulum().replace(total_steps=200, eval_every=200)
+    subprocess.run([sys.executable, "-m", "eecl_lite", "train", *config.to_argv(), "--out", str(tmp_path), "--no-progress"],
+                   check=True, capture_output=True, timeout=300)  # fmt: skip
+    prov = json.loads((tmp_path / config.run_id() / "config.json").read_text())["provenance"]
+    assert prov["torch_threads"] == 1
+    blas = [p for p in prov["thread_pools"] if p.startswith(("openblas", "mkl", "blis"))]
+    assert blas and all(p.endswith(":1") for p in blas), prov["thread_pools"]
+
+
+def test_in_process_training_after_numpy_is_loaded_also_runs_one_blas_thread(tmp_path):
+    import numpy  # noqa: F401  (a notebook has loaded numpy long before it trains)
+
+    folder = train(pendulum().replace(total_steps=200, eval_every=200), tmp_path)
+    pools = json.loads((folder / "config.json").read_text())["provenance"]["thread_pools"]
+    assert all(p.endswith(":1") for p in pools if p.startswith("openblas")), pools
