@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from eecl_lite.config import METHODS, OBSERVATION_SETS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
-from eecl_lite.run_folder import EXIT_FAILED, EXIT_LOCKED, EXIT_PAUSED, RunLocked
+from eecl_lite.run_folder import EXIT_FAILED, EXIT_IO, EXIT_LOCKED, EXIT_NO_MEMORY, EXIT_PAUSED, RunLocked
 
 __all__ = ["main", "build_parser", "config_from_args", "config_to_argv", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED"]
 
@@ -73,7 +73,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_fields(train.add_argument_group("TD3 (paper Section IV-C)"), TD3Config)
     _add_fields(train.add_argument_group("EECL (paper Section III)"), EECLConfig)
     out = train.add_argument_group("output")
-    out.add_argument("--out", default="data/runs", help="run store folder (default: data/runs)")
+    out.add_argument("--out", default="data/scratch", help="run store folder (default: data/scratch, never the committed data/runs)")
     out.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True, help="show a progress bar with steps/s")
     out.add_argument("--checkpoint-dir", default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
     out.add_argument("--stop-at", type=_integer, default=None, metavar="STEP", help=f"stop with a checkpoint at the first episode end at or after STEP (exit {EXIT_PAUSED})")
@@ -141,6 +141,13 @@ def _train(config: RunConfig, args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"eecl_lite: interrupted; rerun the same command to resume {config.run_id()} from its last checkpoint", file=sys.stderr)
         return 130
+    except MemoryError as err:
+        print(f"eecl_lite: out of memory: {err}", file=sys.stderr)
+        return EXIT_NO_MEMORY
+    except OSError as err:  # permission, disk full, a file where a folder should be
+        where = err.filename or args.out
+        print(f"eecl_lite: cannot write {where}: {err.strerror or err}; nothing was lost: rerun to resume from the last checkpoint", file=sys.stderr)
+        return EXIT_IO
     if StopRequest.signal is not None:
         print(f"eecl_lite: stopped at a checkpoint; rerun the same command to resume {run_dir}", file=sys.stderr)
         return 128 + StopRequest.signal

@@ -246,15 +246,22 @@ class EECL:
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         states = np.asarray(state["states"], dtype=np.float64)
+        n_novel = state["n_novel"]
         if states.ndim != 2 or states.shape[1] != self.state_dim or len(states) > self.max_states:
             raise ValueError(f"EECL state of shape {states.shape} does not fit state_dim={self.state_dim}, max_states={self.max_states}")
+        if not np.all(np.isfinite(states)):
+            raise ValueError("EECL state holds NaN or infinite states")
+        # Every stored state was novel once, so n_novel can never be below the memory's size.
+        if isinstance(n_novel, bool) or not isinstance(n_novel, (int, np.integer)) or n_novel < len(states):
+            raise ValueError(f"EECL state: n_novel must be an integer >= the {len(states)} stored states, got {n_novel!r}")
         self._index.load(states)
-        self.n_novel = int(state["n_novel"])
+        self.n_novel = int(n_novel)
 
     def _as_state(self, state: np.ndarray) -> np.ndarray:
-        s = np.asarray(state, dtype=np.float64).reshape(-1)
-        if s.shape[0] != self.state_dim:
-            raise ValueError(f"state has {s.shape[0]} entries, EECL expects state_dim={self.state_dim}")
+        s = np.asarray(state, dtype=np.float64)
+        if s.shape not in ((self.state_dim,), (1, self.state_dim)):
+            raise ValueError(f"state of shape {s.shape}: EECL scores one state, of shape ({self.state_dim},) or (1, {self.state_dim})")
+        s = s.reshape(-1)
         if not np.all(np.isfinite(s)):
             raise ValueError("state contains NaN or infinity; EECL cannot measure its novelty")
         return s

@@ -30,7 +30,7 @@ from typing import Any
 
 __all__ = [
     "ALGORITHM_VERSION", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
-    "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
+    "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
     "commit", "provenance", "log_hashes",
 ]  # fmt: skip
 
@@ -49,6 +49,8 @@ LOG_FILES = (EVALS, EVAL_EPISODES, EPISODES, STATES)
 EXIT_LOCKED = 75  # another process is training this run (EX_TEMPFAIL)
 EXIT_PAUSED = 76  # stopped at a checkpoint on request (pause file, --stop-at); resume by rerunning
 EXIT_FAILED = 3  # the run diverged; failed.json says where
+EXIT_IO = 74  # a file could not be written or read (permission, disk full; EX_IOERR)
+EXIT_NO_MEMORY = 71  # the run's buffers do not fit in the memory available (EX_OSERR)
 
 
 class RunLocked(RuntimeError):

@@ -23,6 +23,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -104,7 +105,7 @@ def evaluate(agent: TD3, env: Any, seed: int, episodes: int) -> tuple[dict[str, 
 
 def train(
     config: RunConfig,
-    store: str | os.PathLike[str] = "data/runs",
+    store: str | os.PathLike[str] = "data/scratch",
     progress: bool | None = None,
     checkpoint_root: str | os.PathLike[str] | None = None,
     stop_at: int | None = None,
@@ -135,8 +136,12 @@ def train(
     )  # fmt: skip
     # The evaluation env is built like the training one, cube included; only its episodes differ.
     env, eval_env = make_env(config.env, **env_kwargs), make_env(config.env, **env_kwargs)
+    _check_memory(config, int(np.prod(env.observation_space.shape)), int(np.prod(env.action_space.shape)))
+    if Path(store).exists() and not Path(store).is_dir():
+        raise NotADirectoryError(20, "the run store is a file, not a folder", str(store))
     ckpt_dir = checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)
     threads = torch.get_num_threads()
+    created = not run_dir.exists()
     try:
         # One BLAS thread and the config's torch threads, whatever imported numpy first.
         with threadpool_limits(limits=1, user_api="blas"):
@@ -154,6 +159,10 @@ def train(
                         rf.write_json(run_dir / rf.FAILED, {"why": str(err), "step": run.t, "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
                                                             "last_finite_eval": finite[-1] if finite else None})  # fmt: skip
                         raise
+    except BaseException:
+        if created and run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {rf.LOCK}:
+            shutil.rmtree(run_dir, ignore_errors=True)  # failed before writing anything: leave no debris
+        raise
     finally:
         torch.set_num_threads(threads)
         env.close()
@@ -171,7 +180,8 @@ class _Run:
         state_dim = int(np.prod(env.observation_space.shape))
         low, high = env.action_space.low, env.action_space.high
         self.agent = TD3(state_dim, low, high, config.td3)
-        self.buffer = ReplayBuffer(state_dim, len(low), config.td3.buffer_size)
+        # A buffer larger than the budget never wraps, so its unused tail is not allocated.
+        self.buffer = ReplayBuffer(state_dim, len(low), min(config.td3.buffer_size, config.total_steps))
         self.novelty = bonus_modules(config, state_dim)
         self.probes = probe_modules(config, state_dim)
         self.episode_columns = EPISODE_COLUMNS + list(self.probes)
@@ -359,7 +369,10 @@ class _Run:
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
         self.last_checkpoint = self.t
-        if not (self.run_dir / rf.CONFIG).exists():  # a fresh clone: the checkpoint carries it
+        try:
+            json.loads((self.run_dir / rf.CONFIG).read_text())
+        except (OSError, ValueError):  # missing (a fresh clone) or garbled: the checkpoint carries it
+            print(f"eecl_lite: {self.run_dir / rf.CONFIG} was missing or unreadable; restored from the checkpoint", file=sys.stderr)
             rf.write_json(self.run_dir / rf.CONFIG, self.meta)
         # Rows logged after the checkpoint belong to work that is about to be redone.
         self._write_logs()
@@ -379,6 +392,26 @@ class _Run:
 
 
 # -- helpers ---------------------------------------------------------------------------
+def _check_memory(config: RunConfig, state_dim: int, action_dim: int) -> None:
+    """Refuse a run whose replay buffer (filled, plus its copy in a checkpoint) cannot fit."""
+    rows = min(config.td3.buffer_size, config.total_steps)
+    need = 2 * rows * (2 * state_dim + action_dim + 2) * 4
+    available = _available_memory()
+    if available is not None and need > available:
+        raise ConfigError(f"buffer_size: {rows:,} transitions need {need / 2**30:.1f} GiB with their checkpoint copy, "
+                          f"{available / 2**30:.1f} GiB of memory is available")  # fmt: skip
+
+
+def _available_memory() -> int | None:
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
 def _check_finite(x: np.ndarray, what: str, step: int) -> None:
     if not np.isfinite(x).all():
         raise Diverged(f"{what} is not finite at step {step}")
