@@ -14,14 +14,16 @@ MATHJAX := /usr/share/javascript/mathjax
 export MUJOCO_GL ?= egl
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: setup system-deps test test-slow book notebooks reproduce sweep bench parity screenshots clean help
+.PHONY: setup system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
 .DELETE_ON_ERROR:
 
 help:
 	@echo "make book       build the book into _build/html from the committed results (sets up first)"
 	@echo "make test       unit tests + every chapter under nbval with the smoke profile"
 	@echo "make reproduce  re-run every chapter, training what data/runs lacks (FRESH=1: into an empty store)"
-	@echo "make sweep      train every run of PROFILE (default quick) in the background-safe, resumable way"
+	@echo "make sweep      train every run of PROFILE (default quick), resumable; e.g. make sweep PROFILE=study"
+	@echo "make status     every run of PROFILE: done / running (step, steps/s, time left) / paused / failed"
+	@echo "make pause      stop every run of PROFILE at its next checkpoint (make sweep resumes)"
 	@echo "make bench      the performance benchmarks (benchmarks/*.py), CSVs into benchmarks/results"
 	@echo "make parity     our TD3 against Stable-Baselines3's on Pendulum-v1 and Lift"
 	@echo "make screenshots  headless-Chromium screenshots of the built pages into _build/screenshots"
@@ -49,11 +51,14 @@ system-deps:
 # Unit tests, then every chapter with the smoke profile: papermill executes it (training tiny runs
 # into data/smoke), then nbval runs it again and checks the cells marked NBVAL_CHECK_OUTPUT
 # against that first execution, so those outputs must come from the store unchanged.
+# The tests and the smoke chapters keep their checkpoints inside this clone, never beside a sweep's.
+test: export EECL_LITE_CHECKPOINTS ?= $(CURDIR)/data/smoke/.checkpoints
 test: setup
 	$(PY) -m pytest -q tests
 	$(MAKE) --no-print-directory smoke-notebooks
 	$(PY) -m pytest -q -p no:cacheprovider --nbval-lax --nbval-current-env -o addopts="" $(SMOKE)
 
+test-slow: export EECL_LITE_CHECKPOINTS ?= $(CURDIR)/data/smoke/.checkpoints
 test-slow: setup
 	$(PY) -m pytest -q -m slow tests
 
@@ -93,6 +98,12 @@ endif
 
 sweep: setup
 	$(PY) -m eecl_lite.experiments $(PROFILE)
+
+status:
+	@$(PY) -m eecl_lite.experiments $(PROFILE) --status
+
+pause:
+	$(PY) -m eecl_lite.experiments $(PROFILE) --pause
 
 # -- measurements ---------------------------------------------------------------------
 bench: setup
