@@ -84,6 +84,9 @@ book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.js
 	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $(BOOK_PARAMS) $@.src.ipynb $@
 	@rm -f $@.src.ipynb
 
+# The study's page reads the committed prefix of unfinished runs too.
+book/11_study.ipynb: $(wildcard data/runs/*/evals.csv)
+
 _build/.mathjax: | setup
 	@mkdir -p $@ && rm -rf $@/mathjax && cp -r $(MATHJAX) $@/mathjax
 

@@ -15,7 +15,28 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_study", "KnobStudy", "LABELS"]
+__all__ = ["iqm", "held_success", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_study", "KnobStudy", "LABELS"]
+
+
+#: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
+#: steps (1 s at 20 Hz) in an evaluation episode. A knock that tosses it up lasts a few steps.
+HELD_STEPS = 20
+#: robosuite's own SAC benchmark on Lift (Panda, OSC_POSE, horizon 500, dense reward, 20 Hz,
+#: hard_reset=False, 5 seeds): mean evaluation return by environment step, from its progress.csv files.
+SAC_ANCHOR = {100_000: 185.0, 500_000: 331.0, 1_000_000: 423.0}
+
+
+def iqm(values: Sequence[float]) -> float:
+    """Interquartile mean: the mean of the middle 50% (scipy's trim_mean with 25% cut at each end)."""
+    return float(stats.trim_mean(np.asarray(values, dtype=float), 0.25))
+
+
+def held_success(eval_episodes: pd.DataFrame, steps: int = HELD_STEPS) -> pd.DataFrame:
+    """Per evaluation (run x step): the fraction of episodes whose cube stayed lifted for
+    ``steps`` consecutive steps (``held``) beside robosuite's raw any-step criterion (``raw``)."""
+    keys = [c for c in eval_episodes.columns if c not in ("episode", "return", "length", "success_steps", "longest_success")]
+    g = eval_episodes.assign(held=eval_episodes["longest_success"] >= steps, raw=eval_episodes["success_steps"] > 0)
+    return g.groupby(keys, dropna=False)[["held", "raw"]].mean().reset_index()
 
 
 def per_run(evals: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
@@ -127,7 +148,7 @@ def source(obj: object) -> None:
 
 
 #: How the book names the methods.
-LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)"}
+LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)", "decay-only": "decay-only control"}
 
 
 @dataclass
