@@ -54,6 +54,7 @@ system-deps:
 # The tests and the smoke chapters keep their checkpoints inside this clone, never beside a sweep's.
 test: export EECL_LITE_CHECKPOINTS ?= $(CURDIR)/data/smoke/.checkpoints
 test: setup
+	$(VENV)/bin/lint-imports --no-cache
 	$(PY) -m pytest -q tests
 	$(MAKE) --no-print-directory smoke-notebooks
 	$(PY) -m pytest -q -p no:cacheprovider --nbval-lax --nbval-current-env -o addopts="" $(SMOKE)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY"]
+__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id"]
 
 #: Methods of joining a bonus to TD3; see ``eecl_lite.train``.
 METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
@@ -161,10 +161,7 @@ class RunConfig:
         for name in ("early_eval_every", "early_eval_until", "state_sample_every"):
             _require(self, name, getattr(self, name) >= 0, "an integer >= 0")
         _require(self, "seed", 0 <= self.seed < 2**31, "an integer in [0, 2**31)")
-        if self.env != "Lift":
-            from eecl_lite.envs import check_env_id
-
-            check_env_id(self.env)
+        check_env_id(self.env)
 
     def evaluates_at(self, step: int) -> bool:
         """Whether the schedule evaluates after ``step`` environment steps (step 0 always)."""
@@ -240,6 +237,16 @@ class RunConfig:
             eecl=dataclasses.replace(self.eecl, **eecl),
             **changes,
         )
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ``ConfigError`` unless ``env_id`` is 'Lift' or a registered Gymnasium id."""
+    if env_id == "Lift":
+        return
+    import gymnasium as gym
+
+    if env_id not in gym.envs.registry:
+        raise ConfigError(f"env: unknown environment {env_id!r}: use 'Lift' or a registered Gymnasium id such as 'Pendulum-v1'")
 
 
 # -- identity ------------------------------------------------------------------------------

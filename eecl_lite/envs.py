@@ -25,9 +25,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from eecl_lite.config import OBSERVATION_SETS, ConfigError
+from eecl_lite.config import OBSERVATION_SETS, ConfigError, check_env_id
 
-__all__ = ["make_env", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout", "OBSERVATION_PARTS"]
+__all__ = ["make_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout", "OBSERVATION_PARTS"]
 
 #: The parts each observation set keeps, in robosuite's flat order (None: every enabled part).
 #: robosuite 1.4.0 (the authors' version; its robots/robot.py and single_arm.py) made
@@ -64,12 +64,9 @@ def import_robosuite() -> Any:
     return robosuite
 
 
-def check_env_id(env_id: str) -> None:
-    """Raise ``ConfigError`` unless ``env_id`` is 'Lift' or a registered Gymnasium id."""
-    if env_id == "Lift":
-        return
-    if env_id not in gym.envs.registry:
-        raise ConfigError(f"env: unknown environment {env_id!r}: use 'Lift' or a registered Gymnasium id such as 'Pendulum-v1'")
+def episode_seed(base: int, episode: int) -> int:
+    """The reset seed of an episode: a function of (base seed, episode index) only."""
+    return int(np.random.SeedSequence([base, episode]).generate_state(1)[0])
 
 
 class LiftEnv(gym.Wrapper):

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
-    "ALGORITHM_VERSION", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
+    "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
     "commit", "provenance", "log_hashes",
 ]  # fmt: skip
@@ -42,6 +42,8 @@ ALGORITHM_VERSION = 2
 
 CONFIG, EVALS, EVAL_EPISODES, EPISODES = "config.json", "evals.csv", "eval_episodes.csv", "episodes.csv"
 STATES, RESULT, FAILED, LOCK = "states.npy", "result.json", "failed.json", ".lock"
+#: A file in a store that asks every run training into it to stop at its next checkpoint.
+PAUSE_FILE = ".pause"
 #: The logs a finished run's result.json records the hashes of (those that exist).
 LOG_FILES = (EVALS, EVAL_EPISODES, EPISODES, STATES)
 

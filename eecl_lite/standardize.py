@@ -52,8 +52,7 @@ class Standardizer:
 def collect_random_states(episodes: int, horizon: int = 500, seed: int = 0) -> np.ndarray:
     """Lift states (the full 1.5.2 set, float32) under uniformly random actions, the study's env
     settings, ``episodes`` episodes of ``horizon`` steps; the initial states are included."""
-    from eecl_lite.envs import make_env
-    from eecl_lite.train import episode_seed
+    from eecl_lite.envs import episode_seed, make_env
 
     env = make_env("Lift", horizon=horizon, seed=seed)
     rng = np.random.default_rng(seed)

@@ -69,11 +69,9 @@ def ensure(
     ``log_dir/<run_id>.log`` (default: the store), so notebooks stay clean. Stops starting runs
     when the store's pause file appears. Raises ``RuntimeError`` naming the runs that failed.
     """
-    from eecl_lite.train import PAUSE_FILE
-
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    pause = Path(store) / PAUSE_FILE
+    pause = Path(store) / rf.PAUSE_FILE
     reached = lambda c: stop_at is not None and progress(c, store) >= min(stop_at, c.total_steps)  # noqa: E731
     todo = [c for c in {c.run_id(): c for c in configs}.values() if not is_done(c, store) and not is_failed(c, store) and not reached(c)]
     running: list[tuple[RunConfig, subprocess.Popen[bytes] | None, Path | None]] = []  # None: another process

@@ -32,9 +32,7 @@ def sweep(
     retry_failed: bool = False,
 ) -> int:
     """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets. Exit status 0."""
-    from eecl_lite.train import PAUSE_FILE
-
-    pause_file = Path(store) / PAUSE_FILE
+    pause_file = Path(store) / rf.PAUSE_FILE
     pause_file.unlink(missing_ok=True)  # starting the sweep is how a pause ends
     if retry_failed:
         for c in runs:
@@ -59,10 +57,8 @@ def sweep(
 
 def pause(store: str | os.PathLike[str]) -> int:
     """Create the pause file; wait until no run in ``store`` is training, then return 0."""
-    from eecl_lite.train import PAUSE_FILE
-
     Path(store).mkdir(parents=True, exist_ok=True)
-    (Path(store) / PAUSE_FILE).touch()
+    (Path(store) / rf.PAUSE_FILE).touch()
     print("pause requested: each run stops at its next episode end with a checkpoint", flush=True)
     while any(rf.is_locked(d) for d in Path(store).iterdir() if d.is_dir()):
         time.sleep(1.0)

@@ -37,13 +37,13 @@ from eecl_lite import checkpoints
 from eecl_lite import run_folder as rf
 from eecl_lite.bonus import AUTHORS_SECOND_MODULE, bonus_modules, probe_modules
 from eecl_lite.config import ConfigError, RunConfig
-from eecl_lite.envs import make_env
+from eecl_lite.envs import episode_seed, make_env
 from eecl_lite.replay_buffer import ReplayBuffer
 from eecl_lite.td3 import TD3
 
 __all__ = [
     "train", "evaluate", "episode_seed", "EVAL_COLUMNS", "EVAL_EPISODE_COLUMNS", "EPISODE_COLUMNS", "AUTHORS_SECOND_MODULE",
-    "Diverged", "StopRequest", "PAUSE_FILE",
+    "Diverged", "StopRequest",
 ]  # fmt: skip
 
 EVAL_COLUMNS = ["step", "return_mean", "return_std", "success_rate", "length_mean"]
@@ -54,8 +54,6 @@ EPISODE_COLUMNS = [
     "critic_loss", "actor_loss",
 ]  # fmt: skip
 TIMERS = ("env", "act", "sample", "update", "eecl", "eval")
-#: A file in the store that asks every run training into it to stop at its next checkpoint.
-PAUSE_FILE = ".pause"
 
 
 class Diverged(RuntimeError):
@@ -66,11 +64,6 @@ class StopRequest:
     """Set by a signal handler: the loop checkpoints at the next episode end and returns."""
 
     signal: int | None = None
-
-
-def episode_seed(base: int, episode: int) -> int:
-    """The reset seed of an episode: a function of (base seed, episode index) only."""
-    return int(np.random.SeedSequence([base, episode]).generate_state(1)[0])
 
 
 def evaluate(agent: TD3, env: Any, seed: int, episodes: int) -> tuple[dict[str, float], list[dict[str, Any]]]:
@@ -153,7 +146,7 @@ def train(
                         stale.unlink()
                     run = _Run(config, run_dir, ckpt_dir, env, eval_env)
                     try:
-                        run.loop(progress if progress is not None else sys.stderr.isatty(), stop_at, Path(store) / PAUSE_FILE)
+                        run.loop(progress if progress is not None else sys.stderr.isatty(), stop_at, Path(store) / rf.PAUSE_FILE)
                     except Diverged as err:
                         finite = [e for e in run.evals if math.isfinite(e["return_mean"])]
                         rf.write_json(run_dir / rf.FAILED, {"why": str(err), "step": run.t, "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),

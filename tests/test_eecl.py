@@ -154,7 +154,7 @@ def test_bad_parameters_are_rejected_naming_the_parameter(kwargs, field):
 
 def test_wrong_state_shape_or_nan_is_rejected():
     m = EECL(3)
-    with pytest.raises(ValueError, match="state_dim=3"):
+    with pytest.raises(ValueError, match=r"shape \(4,\).*\(3,\)"):
         m.bonus(np.zeros(4))
     with pytest.raises(ValueError, match="NaN"):
         m.bonus(np.array([0.0, np.nan, 0.0]))
