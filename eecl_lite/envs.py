@@ -69,33 +69,54 @@ def episode_seed(base: int, episode: int) -> int:
     return int(np.random.SeedSequence([base, episode]).generate_state(1)[0])
 
 
-class LiftEnv(gym.Wrapper):
-    """robosuite's GymWrapper around Lift, with seeded resets and ``info['is_success']``."""
+class LiftEnv(gym.Env):
+    """robosuite's Panda Lift as a ``gymnasium.Env``: seeded resets, ``info['is_success']``, an
+    observation set, and the metadata and spaces Gymnasium's and SB3's checkers expect.
 
-    def __init__(self, env: gym.Env, observation_set: str = "robosuite-1.5.2") -> None:
-        super().__init__(env)
-        self.robosuite_env = env.env  # GymWrapper keeps the robosuite environment here
+    It drives robosuite's own GymWrapper (kept as ``gym_wrapper``), so every number it returns is
+    robosuite's; ``unwrapped`` is this env, not robosuite's object.
+    """
+
+    def __init__(self, gym_wrapper: Any, observation_set: str = "robosuite-1.5.2", render_size: int | None = None) -> None:
+        self.gym_wrapper = gym_wrapper
+        self.robosuite_env = gym_wrapper.env  # GymWrapper keeps the robosuite environment here
         self.observation_set = observation_set
-        full = _full_layout(self.robosuite_env, env.keys)
+        self.metadata = {"render_modes": ["rgb_array"], "render_fps": int(self.robosuite_env.control_freq)}
+        self.render_mode = "rgb_array" if render_size is not None else None
+        self._render_size = render_size
+        full = _full_layout(self.robosuite_env, gym_wrapper.keys)
         parts = OBSERVATION_PARTS[observation_set]
         self.layout = full if parts is None else [p for p in full if p[0] in parts]
         if parts is not None and [name for name, _ in self.layout] != list(parts):
             raise RuntimeError(f"robosuite's observation lacks parts of {observation_set}: {sorted(set(parts) - {n for n, _ in full})}")
         # Selecting entries copies them exactly, so a subset is bit for bit the same numbers.
         self._keep = None if parts is None else np.concatenate([np.arange(o, o + n) for (name, n), o in zip(full, _offsets(full)) if name in parts])
+        dim = sum(n for _, n in self.layout)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
+        self.action_space = gym.spaces.Box(*(b.astype(np.float32) for b in self.robosuite_env.action_spec), dtype=np.float32)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)  # Gymnasium's own generator (unused by robosuite, seeded as checkers expect)
         if seed is not None:
             # The cube placement and robot init noise draw from robosuite_env.rng; the placement
             # sampler holds a reference to that generator, so it is reseeded in place.
             self.robosuite_env.rng.bit_generator.state = np.random.default_rng(int(seed)).bit_generator.state
-        obs, info = self.env.reset()
+        obs, info = self.gym_wrapper.reset()
         return self._observe(obs), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, info = self.env.step(action)
+        obs, reward, terminated, truncated, info = self.gym_wrapper.step(action)
         info["is_success"] = bool(self.robosuite_env._check_success())
         return self._observe(obs), float(reward), bool(terminated), bool(truncated), info
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame from the front camera (needs ``make_env(render_size=...)``)."""
+        if self.render_mode is None:
+            return None
+        return render_frame(self, size=self._render_size)
+
+    def close(self) -> None:
+        self.gym_wrapper.close()
 
     def _observe(self, obs: np.ndarray) -> np.ndarray:
         return (obs if self._keep is None else obs[self._keep]).astype(np.float32)
@@ -175,11 +196,8 @@ def make_env(
         seed=int(seed),
     )
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # GymWrapper builds float64 boxes; replaced below
-        env: gym.Env = LiftEnv(GymWrapper(raw), observation_set)
-    dim = sum(n for _, n in env.layout)
-    env.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float32)
-    env.action_space = gym.spaces.Box(*(b.astype(np.float32) for b in raw.action_spec), dtype=np.float32)
+        warnings.simplefilter("ignore", UserWarning)  # GymWrapper builds float64 boxes; LiftEnv has its own
+        env = LiftEnv(GymWrapper(raw), observation_set, render_size)
     return gym.wrappers.TimeLimit(env, max_episode_steps=horizon)
 
 
