@@ -7,7 +7,15 @@ PROFILE ?= quick
 # The chapters' own default is the quick profile; only other profiles are injected (and shown).
 BOOK_PARAMS := $(if $(filter quick,$(PROFILE)),,-p profile $(PROFILE))
 # Chapters: MyST notebooks in book/chapters; executed copies go to book/*.ipynb (not committed).
-CHAPTERS := $(sort $(basename $(notdir $(wildcard book/chapters/*.md))))
+# book/chapters/ablation.md is one notebook executed once per EECL knob, each run a page.
+ABLATIONS := 05_ablation_threshold 06_ablation_scale 07_ablation_decay
+knob_05_ablation_threshold := threshold
+knob_06_ablation_scale := max_exploration_reward
+knob_07_ablation_decay := reward_decay
+title_05_ablation_threshold := the novelty threshold ε
+title_06_ablation_scale := the exploration-reward scale r_max
+title_07_ablation_decay := the reward decay γ_e
+CHAPTERS := $(sort $(filter-out ablation,$(basename $(notdir $(wildcard book/chapters/*.md)))) $(ABLATIONS))
 EXECUTED := $(addprefix book/,$(addsuffix .ipynb,$(CHAPTERS)))
 SMOKE := $(addprefix book/_smoke/,$(addsuffix .ipynb,$(CHAPTERS)))
 MATHJAX := /usr/share/javascript/mathjax
@@ -70,6 +78,22 @@ book/_smoke/%.ipynb: book/chapters/%.md eecl_lite/*.py
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
 	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 -p profile smoke $@.src.ipynb $@
 	@rm -f $@.src.ipynb
+
+# The ablation pages: the one notebook, its title set and its knob injected (papermill's idiom).
+define ablation_rules
+book/_smoke/$(1).ipynb: book/chapters/ablation.md eecl_lite/*.py
+	@mkdir -p book/_smoke
+	sed 's/KNOB_TITLE/$$(title_$(1))/' $$< > $$@.src.md
+	$$(VENV)/bin/jupytext --quiet --to ipynb -o $$@.src.ipynb $$@.src.md
+	$$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 -p profile smoke -p knob $$(knob_$(1)) $$@.src.ipynb $$@
+	@rm -f $$@.src.ipynb $$@.src.md
+book/$(1).ipynb: book/chapters/ablation.md eecl_lite/*.py $$(wildcard data/runs/*/result.json)
+	sed 's/KNOB_TITLE/$$(title_$(1))/' $$< > $$@.src.md
+	$$(VENV)/bin/jupytext --quiet --to ipynb -o $$@.src.ipynb $$@.src.md
+	$$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $$(BOOK_PARAMS) -p knob $$(knob_$(1)) $$@.src.ipynb $$@
+	@rm -f $$@.src.ipynb $$@.src.md
+endef
+$(foreach a,$(ABLATIONS),$(eval $(call ablation_rules,$(a))))
 
 # -- the book -------------------------------------------------------------------------
 book: setup notebooks _build/.mathjax
