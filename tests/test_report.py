@@ -19,3 +19,45 @@ def test_a_momentary_knock_is_not_a_held_success():
     out = held_success(rows).iloc[0]
     assert out["raw"] == 1.0  # robosuite's criterion counts every one of them
     assert out["held"] == pytest.approx(1 / 3)  # only the lift held for a second counts
+
+
+def test_probability_of_improvement_counts_ties_half():
+    from eecl_lite.report import probability_of_improvement
+
+    assert probability_of_improvement([1, 2], [3, 4]) == 1.0
+    assert probability_of_improvement([1, 2], [1, 2]) == 0.5
+
+
+def test_iqm_difference_interval_brackets_the_estimate_and_pairs_by_seed():
+    import numpy as np
+
+    from eecl_lite.report import iqm_difference
+
+    rng = np.random.default_rng(0)
+    a = rng.normal(0, 1, 10)
+    out = iqm_difference(a, a + 5, paired=True)
+    assert out["diff"] == pytest.approx(5) and out["ci_low"] == pytest.approx(5) and out["ci_high"] == pytest.approx(5)
+    unpaired = iqm_difference(a, a + 5)
+    assert unpaired["ci_low"] < 5 < unpaired["ci_high"]
+    with pytest.raises(ValueError, match="paired"):
+        iqm_difference([1, 2], [1, 2, 3], paired=True)
+
+
+def test_holm_adjusts_like_the_textbook():
+    from eecl_lite.report import holm
+
+    assert holm([0.01, 0.04, 0.03]).tolist() == pytest.approx([0.03, 0.06, 0.06])
+
+
+def test_seed_count_follows_the_plan_and_never_drops_below_five():
+    from eecl_lite.report import min_detectable_effect, seeds_needed
+
+    assert seeds_needed(sd=1.0, delta=10.0) == 5
+    assert seeds_needed(sd=1.0, delta=1.0) == 16  # 2 * (1.96 + 0.84)^2 = 15.7
+    assert min_detectable_effect(1.0, 1.0, 16, 16) == pytest.approx(0.99, abs=0.01)
+
+
+def test_performance_profile_is_the_fraction_above_each_threshold():
+    from eecl_lite.report import performance_profile
+
+    assert performance_profile([1, 2, 3, 4], [0, 2.5, 5]).tolist() == [1.0, 0.5, 0.0]
