@@ -42,7 +42,7 @@ setup: $(VENV)/.installed system-deps
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
-	$(VENV)/bin/pip install --quiet -c constraints.txt -e ".[book,test,bench]"
+	$(VENV)/bin/pip install --quiet -c constraints.txt -e ".[book,test,bench,ray]"
 	touch $@
 
 # Debian packages: MathJax served from the build (math renders offline) and MuJoCo's CPU renderer.

@@ -209,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--status", action="store_true", help="runs done / in progress (step, steps/s, time left) / failed / not started")
     parser.add_argument("--pause", action="store_true", help="ask every run of the store to stop at its next checkpoint (at an episode end); the sweep then exits")
     parser.add_argument("--retry-failed", action="store_true", help="train failed runs again")
+    parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes (default) or Ray tasks")
+    parser.add_argument("--address", default=None, help="Ray: the cluster to join (default: $RAY_ADDRESS, else a local Ray instance)")
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
@@ -222,7 +224,8 @@ def main(argv: list[str] | None = None) -> int:
         print_status(runs, store, args.checkpoint_dir)
         return 0
     milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
-    return sweep(runs, store, workers=args.workers, milestone=milestone, checkpoint_root=args.checkpoint_dir, retry_failed=args.retry_failed)
+    return sweep(runs, store, workers=args.workers, milestone=milestone, checkpoint_root=args.checkpoint_dir, retry_failed=args.retry_failed,
+                 executor=args.executor, address=args.address)
 
 
 if __name__ == "__main__":

@@ -30,8 +30,14 @@ def sweep(
     milestone: int | None = None,
     checkpoint_root: str | os.PathLike[str] | None = None,
     retry_failed: bool = False,
+    executor: str = "local",
+    address: str | None = None,
 ) -> int:
-    """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets. Exit status 0."""
+    """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets. Exit status 0.
+
+    ``executor`` is "local" (``store.ensure``: one process per run, ``workers`` at a time) or
+    "ray" (``ray_executor.ensure_ray``: one Ray task per run, locally or on the cluster at ``address``).
+    """
     pause_file = Path(store) / rf.PAUSE_FILE
     pause_file.unlink(missing_ok=True)  # starting the sweep is how a pause ends
     if retry_failed:
@@ -45,7 +51,15 @@ def sweep(
     for stop_at in stages:
         if stop_at is not None:
             print(f"milestone: every run to step {stop_at} first", flush=True)
-        ensure(todo, store, workers=workers, stop_at=stop_at, checkpoint_root=checkpoint_root)
+        if executor == "ray":
+            from eecl_lite.ray_executor import ensure_ray
+
+            for run_id, outcome in ensure_ray(todo, store, address=address, stop_at=stop_at, checkpoint_root=checkpoint_root,
+                                              num_cpus=workers).items():  # fmt: skip
+                if outcome.startswith("failed"):
+                    print(f"{run_id}: {outcome}", flush=True)
+        else:
+            ensure(todo, store, workers=workers, stop_at=stop_at, checkpoint_root=checkpoint_root)
         if pause_file.exists():
             print("paused: every run stopped at a checkpoint; run the sweep again to resume", flush=True)
             return 0
