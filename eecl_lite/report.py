@@ -16,7 +16,7 @@ import pandas as pd
 from scipy import stats
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "held_success", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "held_success", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -218,16 +218,22 @@ class KnobStudy:
     conclusion: str
 
 
+def knob_runs(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> list:
+    """The runs one ablation reads: TD3+EECL with ``knob`` varied, and plain TD3 (train them with ``store.ensure``)."""
+    from eecl_lite.experiments import ablation, comparison
+
+    return ablation(knob, profile, values, seeds) + [c for c in comparison(profile, seeds) if c.method == "td3"]
+
+
 def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> KnobStudy:
-    """Train what is missing and analyse TD3+EECL with ``knob`` varied, against plain TD3."""
+    """Analyse TD3+EECL with ``knob`` varied, against plain TD3, from finished runs (never trains)."""
     from eecl_lite.config import EECLConfig
     from eecl_lite.experiments import STORES, ablation, budget, comparison
-    from eecl_lite.store import ensure, load_episodes, load_evals
+    from eecl_lite.store import load_episodes, load_evals
 
     store = STORES[profile]
     configs = ablation(knob, profile, values, seeds)
     td3 = [c for c in comparison(profile, seeds) if c.method == "td3"]
-    ensure(configs + td3, store)
     # Runs longer than the ablation budget are cut there: their first steps are the shorter run.
     steps = budget(profile)
     evals, td3_evals, episodes = (df[df["step"] <= steps] for df in (load_evals(configs, store), load_evals(td3, store), load_episodes(configs, store)))
