@@ -18,13 +18,15 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id"]
+__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS"]
 
 #: Methods of joining a bonus to TD3; see ``eecl_lite.train``.
 METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
 #: Lift observation sets: robosuite 1.5.2's default (60-D) and the one robosuite 1.4.0 produced
 #: for the authors' code (42-D: no joint_acc, joint_pos or eef_quat_site); see ``eecl_lite.envs``.
 OBSERVATION_SETS = ("robosuite-1.5.2", "robosuite-1.4.0")
+#: How a Lift step is computed; both give the same numbers bit for bit (``eecl_lite.fast_lift``).
+ENV_BACKENDS = ("fast", "robosuite")
 
 
 class ConfigError(ValueError):
@@ -140,6 +142,8 @@ class RunConfig:
     """The same on standardised states."""
     torch_threads: int = 1
     """Torch threads of the training process; float reductions depend on it, so it is part of the run."""
+    env_backend: str = "fast"
+    """Lift only: fast (robosuite minus repeated per-substep work) or robosuite (unmodified); same numbers, so not part of the run's id."""
     checkpoint_every: int = 5000
     """Write a resumable checkpoint at the first episode end after every this many steps."""
     td3: TD3Config = field(default_factory=TD3Config)
@@ -151,6 +155,7 @@ class RunConfig:
         _require(self, "method", self.method in METHODS, f"one of {', '.join(METHODS)}")
         _require(self, "env", isinstance(self.env, str) and self.env != "", "a non-empty environment name")
         _require(self, "observation_set", self.observation_set in OBSERVATION_SETS, f"one of {', '.join(OBSERVATION_SETS)}")
+        _require(self, "env_backend", self.env_backend in ENV_BACKENDS, f"one of {', '.join(ENV_BACKENDS)}")
         for name in ("probe_thresholds", "probe_thresholds_std"):
             value = getattr(self, name)
             _require(self, name, isinstance(value, (tuple, list)) and all(_is_real(v) and math.isfinite(v) and v > 0 for v in value), "a sequence of positive finite radii")
@@ -255,7 +260,7 @@ def check_env_id(env_id: str) -> None:
 #: or adding one leaves every id as it was.
 IDENTITY_SCHEMA = 1
 #: Fields that cannot change a run's numbers: never part of its identity.
-NOT_IDENTITY = frozenset({"checkpoint_every"})
+NOT_IDENTITY = frozenset({"checkpoint_every", "env_backend"})  # env_backend: proven bit-identical (tests/test_fast_lift.py)
 #: Schema 1's layout: the fields it hashed and the group each sat in.
 _SCHEMA1_GROUPS: dict[str, tuple[str, ...]] = {
     "": ("env", "method", "seed", "total_steps", "eval_every", "eval_episodes", "horizon", "reward_shaping", "control_freq", "controller"),

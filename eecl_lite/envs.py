@@ -25,7 +25,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from eecl_lite.config import OBSERVATION_SETS, ConfigError, check_env_id
+from eecl_lite.config import ENV_BACKENDS, OBSERVATION_SETS, ConfigError, check_env_id
 
 __all__ = ["make_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout", "OBSERVATION_PARTS"]
 
@@ -146,6 +146,7 @@ def make_env(
     render_size: int | None = None,
     seed: int = 0,
     observation_set: str = "robosuite-1.5.2",
+    env_backend: str = "fast",
 ) -> gym.Env:
     """Build an environment.
 
@@ -159,8 +160,12 @@ def make_env(
     :param seed: Lift: seeds robosuite's generator at construction, which draws the cube's size.
         Without it robosuite draws from fresh OS entropy, and a resumed run would get another cube.
     :param observation_set: Lift: which parts of robosuite's observation to keep (``OBSERVATION_PARTS``).
+    :param env_backend: Lift: "fast" (robosuite with its repeated per-substep work cut,
+        ``eecl_lite.fast_lift``; the same numbers bit for bit) or "robosuite" (unmodified).
     """
     check_env_id(env_id)
+    if env_backend not in ENV_BACKENDS:
+        raise ConfigError(f"env_backend: unknown {env_backend!r}; choose one of {', '.join(ENV_BACKENDS)}")
     if observation_set not in OBSERVATION_PARTS:
         raise ConfigError(f"observation_set: unknown {observation_set!r}; choose one of {', '.join(OBSERVATION_PARTS)}")
     if env_id != "Lift":
@@ -198,6 +203,10 @@ def make_env(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # GymWrapper builds float64 boxes; LiftEnv has its own
         env = LiftEnv(GymWrapper(raw), observation_set, render_size)
+    if env_backend == "fast":
+        from eecl_lite.fast_lift import accelerate
+
+        env.accelerated = accelerate(raw)
     return gym.wrappers.TimeLimit(env, max_episode_steps=horizon)
 
 

@@ -126,7 +126,7 @@ def train(
     env_kwargs = {} if config.env != "Lift" else dict(
         horizon=config.horizon, reward_shaping=config.reward_shaping,
         control_freq=config.control_freq, controller=config.controller,
-        seed=config.seed, observation_set=config.observation_set,
+        seed=config.seed, observation_set=config.observation_set, env_backend=config.env_backend,
     )  # fmt: skip
     # The evaluation env is built like the training one, cube included; only its episodes differ.
     env, eval_env = make_env(config.env, **env_kwargs), make_env(config.env, **env_kwargs)
