@@ -5,6 +5,6 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-for script in ("update_time.py", "eecl_cost.py", "eecl_grid_crossover.py", "throughput.py", "td3_parity.py"):
+for script in ("env_step.py", "update_time.py", "eecl_cost.py", "eecl_grid_crossover.py", "throughput.py", "td3_parity.py"):
     print(f"== {script}", flush=True)
     subprocess.run([sys.executable, str(HERE / script)], check=True)

@@ -84,6 +84,7 @@ class LiftEnv(gym.Env):
         self.metadata = {"render_modes": ["rgb_array"], "render_fps": int(self.robosuite_env.control_freq)}
         self.render_mode = "rgb_array" if render_size is not None else None
         self._render_size = render_size
+        self.accelerated: list[str] = []  # the fast backend's shortcuts (eecl_lite.fast_lift), if any
         full = _full_layout(self.robosuite_env, gym_wrapper.keys)
         parts = OBSERVATION_PARTS[observation_set]
         self.layout = full if parts is None else [p for p in full if p[0] in parts]
@@ -102,6 +103,8 @@ class LiftEnv(gym.Env):
             # sampler holds a reference to that generator, so it is reseeded in place.
             self.robosuite_env.rng.bit_generator.state = np.random.default_rng(int(seed)).bit_generator.state
         obs, info = self.gym_wrapper.reset()
+        if self.accelerated:  # robosuite has just built new controllers: shortcut them again
+            self.accelerated = _accelerate(self.robosuite_env)
         return self._observe(obs), info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -120,6 +123,12 @@ class LiftEnv(gym.Env):
 
     def _observe(self, obs: np.ndarray) -> np.ndarray:
         return (obs if self._keep is None else obs[self._keep]).astype(np.float32)
+
+
+def _accelerate(raw: Any) -> list[str]:
+    from eecl_lite.fast_lift import accelerate
+
+    return accelerate(raw)
 
 
 def _full_layout(raw: Any, keys: list[str]) -> list[tuple[str, int]]:
@@ -204,9 +213,7 @@ def make_env(
         warnings.simplefilter("ignore", UserWarning)  # GymWrapper builds float64 boxes; LiftEnv has its own
         env = LiftEnv(GymWrapper(raw), observation_set, render_size)
     if env_backend == "fast":
-        from eecl_lite.fast_lift import accelerate
-
-        env.accelerated = accelerate(raw)
+        env.accelerated = _accelerate(raw)
     return gym.wrappers.TimeLimit(env, max_episode_steps=horizon)
 
 

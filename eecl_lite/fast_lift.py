@@ -24,11 +24,16 @@ __all__ = ["accelerate"]
 
 
 def accelerate(raw: Any) -> list[str]:
-    """Apply the exact shortcuts to robosuite env ``raw`` in place; returns what was applied."""
+    """Apply the exact shortcuts to robosuite env ``raw`` in place; returns what was applied.
+
+    robosuite builds new controllers at every reset, so this is called again after each one
+    (``LiftEnv.reset`` does); the robot's cached action dimension survives resets.
+    """
     applied = []
     for robot in raw.robots:
-        dim = robot.action_dim  # a constant of the controller configuration
-        robot.__class__ = type(f"Fast{type(robot).__name__}", (type(robot),), {"action_dim": dim})
+        if not getattr(type(robot), "_eecl_fast", False):
+            dim = robot.action_dim  # a constant of the controller configuration
+            robot.__class__ = type(f"Fast{type(robot).__name__}", (type(robot),), {"action_dim": dim, "_eecl_fast": True})
         applied.append("robot.action_dim cached")
         composite = robot.composite_controller
         composite.get_controller_base_pose = _base_pose(composite)
