@@ -220,10 +220,10 @@ def main(argv: list[str] | None = None) -> int:
     runs = all_runs(args.profile)
     if args.pause:
         return pause(store)
-    if args.status or args.list:
-        print_status(runs, store, args.checkpoint_dir)
-        return 0
     milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
+    if args.status or args.list:
+        print_status(runs, store, args.checkpoint_dir, milestone)
+        return 0
     return sweep(runs, store, workers=args.workers, milestone=milestone, checkpoint_root=args.checkpoint_dir, retry_failed=args.retry_failed,
                  executor=args.executor, address=args.address)
 

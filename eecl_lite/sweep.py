@@ -80,8 +80,10 @@ def pause(store: str | os.PathLike[str]) -> int:
     return 0
 
 
-def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> list[dict]:
-    """One row per run: state (done, running, paused, failed, not started), step, steps/s, time left."""
+def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None,
+           milestone: int | None = None) -> list[dict]:
+    """One row per run: state (done, running, paused, failed, not started), step, steps/s, time
+    left to the run's next goal (the milestone while below it, else its budget)."""
     rows = []
     for c in runs:
         live = checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root) / "status.json"
@@ -96,16 +98,19 @@ def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_
             state = "running"
         else:
             state = "paused" if step else "not started"
-        left = (c.total_steps - step) / rate if rate and state == "running" else None
-        rows.append({"run_id": c.run_id(), "state": state, "step": step, "total_steps": c.total_steps, "steps_per_s": rate, "eta_s": left})
+        goal = milestone if milestone is not None and step < milestone < c.total_steps else c.total_steps
+        left = (goal - step) / rate if rate and state == "running" else None
+        rows.append({"run_id": c.run_id(), "state": state, "step": step, "total_steps": c.total_steps, "steps_per_s": rate,
+                     "goal": goal, "eta_s": left})  # fmt: skip
     return rows
 
 
-def print_status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> None:
-    rows = status(runs, store, checkpoint_root)
+def print_status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None,
+                 milestone: int | None = None) -> None:
+    rows = status(runs, store, checkpoint_root, milestone)
     for r in rows:
         rate = f"{r['steps_per_s']:6.1f} steps/s" if r["steps_per_s"] else " " * 13
-        eta = f"{r['eta_s'] / 3600:6.1f} h left" if r["eta_s"] is not None else ""
-        print(f"{r['state']:<12}{r['step']:>9,}/{r['total_steps']:<9,} {rate}  {eta:<12} {r['run_id']}")
+        eta = f"{r['eta_s'] / 3600:5.1f} h to {r['goal']:,}" if r["eta_s"] is not None else ""
+        print(f"{r['state']:<12}{r['step']:>9,}/{r['total_steps']:<9,} {rate}  {eta:<18} {r['run_id']}")
     counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "paused", "failed", "not started")}
     print(", ".join(f"{n} {s}" for s, n in counts.items()) + f" of {len(rows)} runs; store {store}")

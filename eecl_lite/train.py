@@ -192,6 +192,7 @@ class _Run:
         state, path, notes = checkpoints.load_latest(ckpt_dir)
         for note in notes:
             print(f"eecl_lite: {note}", file=sys.stderr)
+        self.sittings: list[dict[str, Any]] = []  # one entry per process that trained this run
         if state is not None:
             self._load(state, path)
         else:
@@ -200,6 +201,9 @@ class _Run:
                 "config": config.to_dict(), "algorithm_version": rf.ALGORITHM_VERSION, "provenance": rf.provenance(),
             }  # fmt: skip
             rf.write_json(run_dir / rf.CONFIG, self.meta)
+        prov = rf.provenance()
+        self.sittings.append({"from_step": self.t, "started": prov["started"], "git_commit": prov["git_commit"],
+                              "git_dirty": prov["git_dirty"], "env_backend": config.env_backend, "machine": prov["machine"]})  # fmt: skip
 
     # -- the loop: Algorithm 1 -------------------------------------------------------------
     def loop(self, progress: bool, stop_at: int | None, pause_file: Path) -> None:
@@ -338,6 +342,7 @@ class _Run:
             "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
             "novelty": [m.state_dict() for m in self.novelty], "probes": {k: p.state_dict() for k, p in self.probes.items()},
             "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(), "meta": self.meta,
+            "sittings": self.sittings,
         }  # fmt: skip
         self._write_logs()
         checkpoints.save(state, self.ckpt_dir, self.t)
@@ -362,6 +367,7 @@ class _Run:
             self.probes[name].load_state_dict(d)
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
+        self.sittings = state.get("sittings", [{"from_step": 0, "note": "sittings before this one were not recorded"}])
         self.last_checkpoint = self.t
         try:
             json.loads((self.run_dir / rf.CONFIG).read_text())
@@ -381,7 +387,7 @@ class _Run:
             "final_return_mean": last["return_mean"], "final_success_rate": last["success_rate"],
             "wall_s": wall, "steps_per_s": self.t / wall if wall > 0 else math.nan,
             "time_s": self.timers, "n_novel": self._n_novel(), "log_sha256": rf.log_hashes(self.run_dir),
-            "algorithm_version": self.meta.get("algorithm_version", 1),
+            "algorithm_version": self.meta.get("algorithm_version", 1), "sittings": self.sittings,
         })  # fmt: skip
         checkpoints.discard(self.ckpt_dir)
 

@@ -102,3 +102,14 @@ def test_checkpoint_holds_the_config_json(tmp_path):
     train(pendulum(), store, stop_at=400)
     state = torch.load(checkpoint_files(store, pendulum().run_id())[-1], weights_only=False)
     assert state["meta"]["run_id"] == pendulum().run_id()
+
+
+def test_every_sitting_that_trained_a_run_is_recorded(tmp_path):
+    import json
+
+    store = tmp_path / "store"
+    train(pendulum(), store, stop_at=400)
+    folder = train(pendulum(env_backend="robosuite"), store)  # same run: the backend is not part of its id
+    sittings = json.loads((folder / "result.json").read_text())["sittings"]
+    assert [s["from_step"] for s in sittings] == [0, 400]
+    assert [s["env_backend"] for s in sittings] == ["fast", "robosuite"]
