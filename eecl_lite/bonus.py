@@ -4,10 +4,15 @@ A bonus module scores each state it is shown (``bonus(state) -> float``; it may 
 state), counts what it found new (``n_novel``) and saves and restores itself exactly
 (``state_dict`` / ``load_state_dict``). ``EECL`` is one; ``DecayOnly`` is the control that pays
 EECL's schedule at every step with no novelty test; a module with ``r_max = 0`` only measures.
+
+``BONUS_METHODS`` is the registry: each method (``RunConfig.method``) names a builder of its
+modules. A new bonus is its module class plus one ``@method("name")`` builder here (and its name
+in ``config.METHODS``, which validates configs before any of this is imported).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
@@ -16,7 +21,7 @@ from eecl_lite.config import RunConfig
 from eecl_lite.eecl import EECL
 from eecl_lite.standardize import Standardizer
 
-__all__ = ["Bonus", "DecayOnly", "OnStandardized", "bonus_modules", "probe_modules", "AUTHORS_SECOND_MODULE"]
+__all__ = ["Bonus", "DecayOnly", "OnStandardized", "BONUS_METHODS", "method", "bonus_modules", "probe_modules", "AUTHORS_SECOND_MODULE"]
 
 #: The second EECL module that the authors' ``main.py`` builds (r_max, decay).
 AUTHORS_SECOND_MODULE = {"max_exploration_reward": 0.5, "reward_decay": 0.999}
@@ -81,15 +86,43 @@ def _eecl(config: RunConfig, state_dim: int, **changes: Any) -> Bonus:
     return OnStandardized(module, Standardizer(config.observation_set, state_dim)) if e.standardize else module
 
 
+#: method name -> builder of the modules whose bonuses are summed into the stored reward.
+BONUS_METHODS: dict[str, Callable[[RunConfig, int], list[Bonus]]] = {}
+
+
+def method(name: str) -> Callable[[Callable[[RunConfig, int], list[Bonus]]], Callable[[RunConfig, int], list[Bonus]]]:
+    """Register a method's module builder under ``name``."""
+
+    def register(builder: Callable[[RunConfig, int], list[Bonus]]) -> Callable[[RunConfig, int], list[Bonus]]:
+        BONUS_METHODS[name] = builder
+        return builder
+
+    return register
+
+
+@method("td3")
+def _td3(config: RunConfig, state_dim: int) -> list[Bonus]:
+    return []
+
+
+@method("eecl")
+def _paper(config: RunConfig, state_dim: int) -> list[Bonus]:
+    return [_eecl(config, state_dim)]
+
+
+@method("eecl-authors-code")
+def _authors(config: RunConfig, state_dim: int) -> list[Bonus]:
+    return [_eecl(config, state_dim), _eecl(config, state_dim, **AUTHORS_SECOND_MODULE)]
+
+
+@method("decay-only")
+def _decay_only(config: RunConfig, state_dim: int) -> list[Bonus]:
+    return [DecayOnly(config.eecl.max_exploration_reward, config.eecl.reward_decay)]
+
+
 def bonus_modules(config: RunConfig, state_dim: int) -> list[Bonus]:
     """The modules whose bonuses are summed into the stored reward (none for td3)."""
-    if config.method == "eecl":
-        return [_eecl(config, state_dim)]
-    if config.method == "eecl-authors-code":
-        return [_eecl(config, state_dim), _eecl(config, state_dim, **AUTHORS_SECOND_MODULE)]
-    if config.method == "decay-only":
-        return [DecayOnly(config.eecl.max_exploration_reward, config.eecl.reward_decay)]
-    return []
+    return BONUS_METHODS[config.method](config, state_dim)
 
 
 def probe_modules(config: RunConfig, state_dim: int) -> dict[str, Bonus]:

@@ -202,3 +202,10 @@ def test_grid_state_survives_a_state_dict_round_trip_and_low_dimensions():
     b = EECL(2, threshold=0.05, max_states=5000)
     b.load_state_dict(a.state_dict())
     assert [a.bonus(s) for s in stream[5000:]] == [b.bonus(s) for s in stream[5000:]]
+
+
+def test_every_method_has_a_registered_bonus_builder():
+    from eecl_lite.bonus import BONUS_METHODS
+    from eecl_lite.config import METHODS
+
+    assert set(BONUS_METHODS) == set(METHODS)
