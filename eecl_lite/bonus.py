@@ -125,11 +125,15 @@ def bonus_modules(config: RunConfig, state_dim: int) -> list[Bonus]:
     return BONUS_METHODS[config.method](config, state_dim)
 
 
+#: Memory size of every probe: fixed, so a probe's numbers depend only on its radius (and the run).
+PROBE_CAPACITY = 1000
+
+
 def probe_modules(config: RunConfig, state_dim: int) -> dict[str, Bonus]:
     """Memories that measure novel-state discovery and pay nothing, by log column name."""
     probes: dict[str, Bonus] = {}
     for eps in config.probe_thresholds:
-        probes[f"novel_raw_{eps!r}"] = EECL(state_dim, eps, 0.0, 1.0, config.eecl.max_states)
+        probes[f"novel_raw_{eps!r}"] = EECL(state_dim, eps, 0.0, 1.0, PROBE_CAPACITY)
     for eps in config.probe_thresholds_std:
-        probes[f"novel_std_{eps!r}"] = OnStandardized(EECL(state_dim, eps, 0.0, 1.0, config.eecl.max_states), Standardizer(config.observation_set, state_dim))
+        probes[f"novel_std_{eps!r}"] = OnStandardized(EECL(state_dim, eps, 0.0, 1.0, PROBE_CAPACITY), Standardizer(config.observation_set, state_dim))
     return probes

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import pickle
 import shutil
 from pathlib import Path
 from typing import Any
@@ -96,7 +97,9 @@ def load_latest(folder: Path) -> tuple[dict[str, Any] | None, Path | None, list[
             state = torch.load(path, weights_only=False, map_location="cpu")
             if not isinstance(state, dict) or "t" not in state:
                 raise ValueError("not an eecl_lite checkpoint")
-        except Exception as err:  # torch/pickle raise many types for a damaged file
+        # What a truncated, empty or garbage file raises; an I/O error, a full memory or a missing
+        # module is not damage and propagates (the file is left alone).
+        except (EOFError, pickle.UnpicklingError, RuntimeError, ValueError, KeyError, IndexError) as err:
             damaged = path.with_name(path.name + ".damaged")
             path.replace(damaged)
             notes.append(f"checkpoint {path} is damaged ({type(err).__name__}: {str(err)[:80]}); moved to {damaged.name}")

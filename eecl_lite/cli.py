@@ -80,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     out.add_argument("--checkpoint-dir", default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
     out.add_argument("--stop-at", type=_integer, default=None, metavar="STEP", help=f"stop with a checkpoint at the first episode end at or after STEP (exit {EXIT_PAUSED})")
     out.add_argument("--retry-failed", action="store_true", help="train a run again that failed before (its failed.json and checkpoints are set aside)")
+    out.add_argument("--restart", action="store_true", help="train from step 0 a run whose logs have no checkpoint to resume from (old logs moved to before-restart/)")
     return parser
 
 
@@ -114,7 +115,7 @@ def _train(config: RunConfig, args: argparse.Namespace) -> int:
 
     from eecl_lite import checkpoints
     from eecl_lite import run_folder as rf
-    from eecl_lite.train import Diverged, StopRequest, train
+    from eecl_lite.train import Diverged, NoCheckpoint, StopRequest, train
 
     def request_stop(signum: int, frame: Any) -> None:
         if StopRequest.signal is not None:  # a second signal: stop now, resume from the last checkpoint
@@ -130,14 +131,14 @@ def _train(config: RunConfig, args: argparse.Namespace) -> int:
         (folder / rf.FAILED).replace(folder / "failed.previous.json")
         checkpoints.discard(checkpoints.checkpoint_dir(args.out, config.run_id(), args.checkpoint_dir))
     try:
-        run_dir = train(config, args.out, progress=args.progress, checkpoint_root=args.checkpoint_dir, stop_at=args.stop_at)
+        run_dir = train(config, args.out, progress=args.progress, checkpoint_root=args.checkpoint_dir, stop_at=args.stop_at, restart=args.restart)
     except RunLocked as err:
         print(f"eecl_lite: {err}; not starting a second copy", file=sys.stderr)
         return EXIT_LOCKED
     except Diverged as err:
         print(f"eecl_lite: run {config.run_id()} diverged: {err}; see {folder / rf.FAILED} (rerun with --retry-failed)", file=sys.stderr)
         return EXIT_FAILED
-    except ConfigError as err:
+    except (ConfigError, NoCheckpoint) as err:
         print(f"eecl_lite: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -150,7 +151,7 @@ def _train(config: RunConfig, args: argparse.Namespace) -> int:
         where = err.filename or args.out
         print(f"eecl_lite: cannot write {where}: {err.strerror or err}; nothing was lost: rerun to resume from the last checkpoint", file=sys.stderr)
         return EXIT_IO
-    if StopRequest.signal is not None:
+    if StopRequest.signal is not None and not (run_dir / rf.RESULT).exists():
         print(f"eecl_lite: stopped at a checkpoint; rerun the same command to resume {run_dir}", file=sys.stderr)
         return 128 + StopRequest.signal
     if not (run_dir / rf.RESULT).exists():

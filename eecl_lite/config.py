@@ -167,6 +167,10 @@ class RunConfig:
             _require(self, name, getattr(self, name) >= 0, "an integer >= 0")
         _require(self, "seed", 0 <= self.seed < 2**31, "an integer in [0, 2**31)")
         check_env_id(self.env)
+        if self.env != "Lift":  # the fixed standardisation is Lift's (eecl_lite/standardization.json)
+            _require(self, "probe_thresholds_std", not self.probe_thresholds_std, "empty for environments other than Lift")
+            if self.method != "td3" and self.eecl.standardize:
+                raise ConfigError(f"standardize: standardised states exist for Lift only, not {self.env}")
 
     def evaluates_at(self, step: int) -> bool:
         """Whether the schedule evaluates after ``step`` environment steps (step 0 always)."""

@@ -105,7 +105,7 @@ def ensure(
                 running.remove(item)
                 if proc.returncode == rf.EXIT_LOCKED:  # another process got there first: wait for it
                     running.append((config, None, None))
-                elif proc.returncode not in (0, rf.EXIT_PAUSED):
+                elif proc.returncode not in (0, rf.EXIT_PAUSED, rf.EXIT_FAILED):  # a diverged run is recorded in failed.json
                     failed.append(f"{config.run_id()} (exit {proc.returncode}, see {log})")
     if failed:
         raise RuntimeError("runs failed: " + "; ".join(failed))

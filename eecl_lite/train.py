@@ -44,7 +44,7 @@ from eecl_lite.video import save_policy_fp16
 
 __all__ = [
     "train", "evaluate", "episode_seed", "EVAL_COLUMNS", "EVAL_EPISODE_COLUMNS", "EPISODE_COLUMNS", "AUTHORS_SECOND_MODULE",
-    "Diverged", "StopRequest",
+    "Diverged", "StopRequest", "NoCheckpoint",
 ]  # fmt: skip
 
 EVAL_COLUMNS = ["step", "return_mean", "return_std", "success_rate", "length_mean"]
@@ -59,6 +59,10 @@ TIMERS = ("env", "act", "sample", "update", "eecl", "eval")
 
 class Diverged(RuntimeError):
     """A loss, action, observation or parameter became NaN or infinite."""
+
+
+class NoCheckpoint(RuntimeError):
+    """The run folder holds logs that no checkpoint can continue; restarting would overwrite them."""
 
 
 class StopRequest:
@@ -103,6 +107,7 @@ def train(
     progress: bool | None = None,
     checkpoint_root: str | os.PathLike[str] | None = None,
     stop_at: int | None = None,
+    restart: bool = False,
 ) -> Path:
     """Train one run into ``store/<run_id>``, resuming its newest good checkpoint if there is one.
 
@@ -115,6 +120,8 @@ def train(
     :param progress: show a tqdm bar with steps/s (default: when stderr is a terminal).
     :param checkpoint_root: where checkpoints live (default: ``checkpoints.checkpoint_root()``).
     :param stop_at: stop at the first episode end at or after this step, with a checkpoint.
+    :param restart: train from step 0 a run whose logs no checkpoint can continue (the old logs
+        are moved to ``<run>/before-restart/``); without it such a run raises ``NoCheckpoint``.
     :raises Diverged: training produced a non-finite number; ``failed.json`` records it.
     """
     run_dir = Path(store) / config.run_id()
@@ -145,7 +152,7 @@ def train(
                 if not (run_dir / rf.RESULT).exists():  # else finished by another process meanwhile
                     for stale in run_dir.glob("*.tmp"):  # left by a process killed mid-write
                         stale.unlink()
-                    run = _Run(config, run_dir, ckpt_dir, env, eval_env)
+                    run = _Run(config, run_dir, ckpt_dir, env, eval_env, restart)
                     try:
                         run.loop(progress if progress is not None else sys.stderr.isatty(), stop_at, Path(store) / rf.PAUSE_FILE)
                     except Diverged as err:
@@ -167,7 +174,7 @@ def train(
 class _Run:
     """The state of one run: agent, buffers, bonus and probe memories, random streams and logs."""
 
-    def __init__(self, config: RunConfig, run_dir: Path, ckpt_dir: Path, env: Any, eval_env: Any) -> None:
+    def __init__(self, config: RunConfig, run_dir: Path, ckpt_dir: Path, env: Any, eval_env: Any, restart: bool = False) -> None:
         self.config, self.run_dir, self.ckpt_dir, self.env, self.eval_env = config, run_dir, ckpt_dir, env, eval_env
         torch.manual_seed(config.seed)
         self.rng = np.random.default_rng(config.seed)
@@ -196,6 +203,7 @@ class _Run:
         if state is not None:
             self._load(state, path)
         else:
+            _guard_orphan_logs(config, run_dir, ckpt_dir, restart or bool(notes))  # every checkpoint damaged: restart, as the note says
             self.meta = {
                 "run_id": config.run_id(), "command": " ".join(["python -m eecl_lite train", *config.to_argv()]),
                 "config": config.to_dict(), "algorithm_version": rf.ALGORITHM_VERSION, "provenance": rf.provenance(),
@@ -323,7 +331,9 @@ class _Run:
         status = {"step": self.t, "total_steps": self.config.total_steps, "updated": time.time(),
                   "steps_per_s": (self.t - sitting[1]) / elapsed if elapsed > 0 else None, "pid": os.getpid()}  # fmt: skip
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
-        (self.ckpt_dir / "status.json").write_text(json.dumps(status))
+        tmp = self.ckpt_dir / "status.json.tmp"
+        tmp.write_text(json.dumps(status))
+        os.replace(tmp, self.ckpt_dir / "status.json")  # readers never see half a file
 
     # -- persistence --------------------------------------------------------------------
     def _write_logs(self) -> None:
@@ -393,6 +403,33 @@ class _Run:
 
 
 # -- helpers ---------------------------------------------------------------------------
+def _guard_orphan_logs(config: RunConfig, run_dir: Path, ckpt_dir: Path, restart: bool) -> None:
+    """Logs without a checkpoint (another machine's run, a cleared cache) are not overwritten
+    silently. Retraining the first checkpoint interval on the machine that logged it recomputes
+    the same numbers, so that alone restarts without asking."""
+    evals = run_dir / rf.EVALS
+    if not evals.exists():
+        return
+    import pandas as pd
+
+    last = int(pd.read_csv(evals)["step"].max()) if evals.stat().st_size else 0
+    try:
+        logged_on = json.loads((run_dir / rf.CONFIG).read_text())["provenance"]["machine"]
+    except (OSError, ValueError, KeyError):
+        logged_on = None
+    if last == 0 or (last <= config.checkpoint_every and logged_on == rf.provenance()["machine"]):
+        return
+    if not restart:
+        raise NoCheckpoint(f"run {run_dir.name} has logs up to step {last:,} but no checkpoint in {ckpt_dir}; it cannot resume here. "
+                           "Rerun with --restart to train it from step 0 (its logs are moved to before-restart/)")  # fmt: skip
+    aside = run_dir / "before-restart"
+    aside.mkdir(exist_ok=True)
+    for name in (rf.CONFIG, *rf.LOG_FILES):
+        if (run_dir / name).exists():
+            (run_dir / name).replace(aside / name)
+    print(f"eecl_lite: restarting {run_dir.name} from step 0; its earlier logs (to step {last:,}) are in {aside}", file=sys.stderr)
+
+
 def _check_memory(config: RunConfig, state_dim: int, action_dim: int) -> None:
     """Refuse a run whose replay buffer (filled, plus its copy in a checkpoint) cannot fit."""
     rows = min(config.td3.buffer_size, config.total_steps)

@@ -126,10 +126,9 @@ def test_signal_stops_at_an_episode_end_and_the_rerun_resumes_exactly(tmp_path, 
     store = tmp_path / "store"
     proc = subprocess.Popen([sys.executable, "-m", "eecl_lite", "train", *config.to_argv(), "--out", str(store), "--no-progress"],
                             stderr=subprocess.PIPE, text=True)  # fmt: skip
-    while not (store / config.run_id() / "evals.csv").exists():
+    while not checkpoint_files(store, config.run_id()):  # a checkpoint at step 400 of 1400: mid-run
         assert proc.poll() is None
-        time.sleep(0.1)
-    time.sleep(1.0)
+        time.sleep(0.05)
     proc.send_signal(sig)
     assert proc.wait(timeout=120) == status
     err = proc.stderr.read()
@@ -192,3 +191,24 @@ def test_eecl_refuses_batches_and_bad_saved_state():
     for n_novel in (-1, 0):
         with pytest.raises(ValueError, match="n_novel"):
             memory.load_state_dict({"states": np.ones((1, 6)), "n_novel": n_novel})
+
+
+def test_logs_without_a_checkpoint_are_not_overwritten_silently(tmp_path, monkeypatch):
+    config, store = pendulum(), tmp_path / "store"
+    folder = train(config, store, stop_at=600)
+    before = (folder / "evals.csv").read_bytes()
+    from eecl_lite.checkpoints import checkpoint_dir, discard
+
+    discard(checkpoint_dir(store, config.run_id()))  # as on another machine, or after the cache was cleared
+    out = cli(*config.to_argv(), out=store)
+    assert out.returncode == 2 and "no checkpoint" in out.stderr and "--restart" in out.stderr and "Traceback" not in out.stderr
+    assert (folder / "evals.csv").read_bytes() == before
+    assert cli(*config.to_argv(), "--restart", out=store).returncode == 0
+    assert (folder / "before-restart" / "evals.csv").read_bytes() == before and (folder / "result.json").exists()
+
+
+def test_standardised_states_outside_lift_are_refused():
+    with pytest.raises(ConfigError, match="standardi"):
+        pendulum(standardize=True)
+    with pytest.raises(ConfigError, match="probe_thresholds_std"):
+        pendulum(probe_thresholds_std=(1.0,))

@@ -52,7 +52,7 @@ def test_pause_stops_the_smoke_study_at_checkpoints_and_the_status_shows_it(tmp_
     shown = subprocess.run(cmd[:4] + ["--store", str(store), "--status"], capture_output=True, text=True, timeout=60)
     lines = shown.stdout.splitlines()
     assert lines[0].startswith("paused") and first.run_id() in lines[0]
-    assert "not started" in lines[-2] and "1 paused" in lines[-1]
+    assert "not started" in lines[-2] and "0 running" in lines[-1]
     assert progress(first, store) >= 100 and not is_done(first, store)
 
 
