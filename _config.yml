@@ -38,5 +38,7 @@ sphinx:
         displayMath: [["\\[", "\\]"]]
         processEscapes: true
     html_show_copyright: false
+    # Markdown printed by code cells is MyST too, so its $...$ math renders like the text's.
+    nb_render_markdown_format: myst
     suppress_warnings: ["mystnb.unknown_mime_type"]
     nb_merge_streams: true
