@@ -234,6 +234,35 @@ class RunConfig:
                     argv += [flag, repr(value) if isinstance(value, float) else str(value)]
         return argv
 
+    @classmethod
+    def from_argv(cls, argv: list[str]) -> RunConfig:
+        """The config ``to_argv`` flags describe (the CLI parses the same flags with help and errors)."""
+        types = {f.name: f.type for c in (RunConfig, TD3Config, EECLConfig) for f in dataclasses.fields(c) if f.name not in ("td3", "eecl")}
+        values: dict[str, Any] = {}
+        i = 0
+        while i < len(argv):
+            flag = argv[i]
+            name = flag.removeprefix("--").replace("-", "_")
+            if name.startswith("no_") and types.get(name[3:]) == "bool":
+                values[name[3:]], i = False, i + 1
+                continue
+            if not flag.startswith("--") or name not in types:
+                raise ConfigError(f"unknown flag {flag!r}")
+            kind, j = types[name], i + 1
+            while j < len(argv) and not argv[j].startswith("--"):
+                j += 1
+            args = argv[i + 1 : j]
+            if kind == "bool":
+                values[name] = True
+            elif kind.startswith("tuple["):
+                values[name] = tuple((int if "int" in kind else float)(a) for a in args)
+            elif len(args) != 1:
+                raise ConfigError(f"{name} takes one value, got {args}")
+            else:
+                values[name] = {"int": int, "float": float}.get(kind, str)(args[0])
+            i = j
+        return cls.from_dict(values)
+
     def replace(self, **changes: Any) -> RunConfig:
         """A copy with fields changed; TD3 and EECL fields may be given by their own names."""
         td3_names = {f.name for f in dataclasses.fields(TD3Config)}

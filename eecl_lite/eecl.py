@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from eecl_lite.config import EECLConfig
+
 __all__ = ["EECL", "NoveltyIndex", "exact_distances"]
 
 
@@ -183,26 +185,20 @@ class EECL:
     def __init__(
         self,
         state_dim: int,
-        threshold: float = 0.1,
-        max_exploration_reward: float = 0.75,
-        reward_decay: float = 0.997,
-        max_states: int = 1000,
+        threshold: float = EECLConfig.threshold,
+        max_exploration_reward: float = EECLConfig.max_exploration_reward,
+        reward_decay: float = EECLConfig.reward_decay,
+        max_states: int = EECLConfig.max_states,
     ) -> None:
         _check("state_dim", state_dim, int(state_dim) == state_dim and state_dim >= 1, "an integer >= 1")
-        _check("threshold", threshold, np.isfinite(threshold) and threshold >= 0, "finite and >= 0")
-        _check(
-            "max_exploration_reward",
-            max_exploration_reward,
-            np.isfinite(max_exploration_reward) and max_exploration_reward >= 0,
-            "finite and >= 0",
-        )
-        _check("reward_decay", reward_decay, 0 < reward_decay <= 1, "in (0, 1]")
-        _check("max_states", max_states, int(max_states) == max_states and max_states >= 1, "an integer >= 1")
+        # The defaults and the rules are EECLConfig's (it raises ConfigError, a ValueError, naming the field).
+        knobs = EECLConfig(threshold=threshold, max_exploration_reward=max_exploration_reward, reward_decay=reward_decay,
+                           max_states=int(max_states) if int(max_states) == max_states else max_states)  # fmt: skip
         self.state_dim = int(state_dim)
-        self.threshold = float(threshold)
-        self.max_exploration_reward = float(max_exploration_reward)
-        self.reward_decay = float(reward_decay)
-        self.max_states = int(max_states)
+        self.threshold = knobs.threshold
+        self.max_exploration_reward = knobs.max_exploration_reward
+        self.reward_decay = knobs.reward_decay
+        self.max_states = knobs.max_states
         self.n_novel = 0
         self._index = NoveltyIndex(self.state_dim, self.max_states, radius=self.threshold)
 

@@ -87,3 +87,11 @@ def test_cli_help_explains_the_flags():
     assert proc.returncode == 0
     for text in ("--method", "eecl-authors-code", "--reward-decay", "Novelty radius", "--total-steps"):
         assert text in proc.stdout
+
+
+def test_config_rebuilds_itself_from_its_own_flags():
+    for c in (RunConfig(), RunConfig(method="eecl", seed=3, reward_shaping=False, probe_thresholds=(0.1, 2.4)).replace(standardize=True),
+              RunConfig(env="Pendulum-v1").replace(hidden_sizes=(64, 64))):  # fmt: skip
+        assert RunConfig.from_argv(c.to_argv()) == c
+    with pytest.raises(ConfigError, match="unknown flag"):
+        RunConfig.from_argv(["--no-such-flag", "1"])
