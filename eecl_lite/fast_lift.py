@@ -5,16 +5,22 @@ and repeats work there whose result cannot change: the robot's action dimension 
 from the controller's limits three times per substep, sites are looked up by name, and the
 site Jacobian is computed twice (once for the velocity, once for the Jacobian itself).
 ``accelerate`` replaces those pieces on one robosuite env by versions that compute the same
-numbers with the same MuJoCo and numpy operations, once, from cached ids. Everything else,
-the physics included, is robosuite's own code.
+numbers with the same MuJoCo, numpy and numba operations, once, from cached ids. Two larger
+shortcuts follow from the same rule. The 24 substeps of a control step that take no new
+action run as one flat function (``_lean_substeps``), and the 13 observables, which share one
+clock, sample only at the substeps where robosuite samples them; in between only their timers
+advance (``_lean_observables``). The action substep, rewards, resets and the physics are
+robosuite's own code.
 
-``tests/test_fast_lift.py`` holds the promise: observations, rewards, ``terminated``,
-``truncated`` and ``is_success`` are bit for bit those of robosuite's own step, over seeded
+``tests/test_fast_lift.py`` holds the promise: observations (robosuite's float64 values and
+LiftEnv's), rewards, ``terminated``, ``truncated``, ``is_success`` and the physics state
+(``qpos``, ``qvel``, ``ctrl``, time) are bit for bit those of robosuite's own step, over seeded
 episodes of random and of scripted reach-grasp-lift actions, for every observation set.
 """
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import mujoco
@@ -43,6 +49,14 @@ def accelerate(raw: Any) -> list[str]:
             if getattr(controller, "num_ref_sites", None) == 1 and isinstance(controller.ref_name, str):
                 controller._update_single_reference = _single_reference(controller)
                 applied.append(f"{arm} reference site: one Jacobian per substep")
+    pre_action = _lean_substeps(raw)
+    if pre_action is not None:
+        raw._pre_action = pre_action
+        applied.append("substeps without a new action flattened")
+    update_observables = _lean_observables(raw)
+    if update_observables is not None:
+        raw._update_observables = update_observables
+        applied.append("observable timers advanced without sampling")
     return applied
 
 
@@ -81,3 +95,130 @@ def _single_reference(controller: Any) -> Any:
         controller.J_full[:, :] = np.vstack([controller.J_pos, controller.J_ori])
 
     return update
+
+
+def _lean_substeps(raw: Any) -> Any | None:
+    """robosuite's ``_pre_action`` with the 24 substeps of a control step that take no new
+    action flattened into one function, or None where the controller set-up is not the one
+    it reproduces (one robot, OSC in the base frame with uncoupled position and orientation,
+    no interpolators, a simple gripper).
+
+    The substep that takes the action runs robosuite's own code. The others compute what
+    robosuite's ``robot.control(action, policy_step=False)`` computes, with the same numpy,
+    MuJoCo and numba calls in the same order on arrays of the same layout, and skip only
+    work whose result cannot change within a control step: the controller's origin pose is
+    read once instead of twice, the base site's Jacobian once instead of twice, and the
+    gripper's command, a function of its goal alone, is written as the action substep wrote it.
+    """
+    from robosuite.controllers.parts.arm.osc import OperationalSpaceController
+    from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
+    from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error
+
+    if len(raw.robots) != 1 or not raw.lite_physics:
+        return None
+    robot = raw.robots[0]
+    composite = robot.composite_controller
+    parts = composite.part_controllers
+    arm_name, grip_name = robot.arms[0], f"{robot.arms[0]}_gripper"
+    if len(robot.arms) != 1 or list(parts) != [arm_name, grip_name] or not all(robot._enabled_parts.get(p, False) for p in parts):
+        return None
+    arm, grip = parts[arm_name], parts[grip_name]
+    if not (type(arm) is OperationalSpaceController and type(grip) is SimpleGripController):
+        return None
+    if (arm.interpolator_pos, arm.interpolator_ori, grip.interpolator) != (None, None, None) or arm.input_ref_frame != "base":
+        return None
+    if not (arm.impedance_mode == "fixed" and arm.uncoupling and arm.lite_physics and arm.num_ref_sites == 1 and isinstance(arm.ref_name, str)):
+        return None
+
+    sim = raw.sim
+    model, data = sim.model._model, sim.data._data
+    nv = sim.model.nv
+    site_xpos, site_xmat, qpos, qvel, qfrc_bias, ctrl = data.site_xpos, data.site_xmat, data.qpos, data.qvel, data.qfrc_bias, data.ctrl
+    ref_sid = sim.model.site_name2id(arm.ref_name)
+    base_sid = sim.model.site_name2id(f"{arm.naming_prefix}{arm.part_name}_center")
+    arm_cols, grip_q, grip_v = arm.qvel_index, grip.qpos_index, grip.qvel_index
+    arm_q = arm.qpos_index
+    arm_act = robot._ref_actuators_indexes_dict[arm_name]
+    grip_act = robot._ref_actuators_indexes_dict[grip_name]
+    arm_low = sim.model.actuator_ctrlrange[arm_act, 0]
+    arm_high = sim.model.actuator_ctrlrange[arm_act, 1]
+    kp_pos, kp_ori, kd_pos, kd_ori = arm.kp[0:3], arm.kp[3:6], arm.kd[0:3], arm.kd[3:6]
+    original = functools.partial(type(raw)._pre_action, raw)  # the class's, not a previous acceleration's
+    grip_ctrl: list[np.ndarray] = []  # the action substep's gripper command, reused by the rest
+
+    def pre_action(action: np.ndarray, policy_step: bool = False) -> None:
+        if policy_step or not grip_ctrl:
+            original(action, policy_step)
+            grip_ctrl[:] = [np.array(ctrl[grip_act])]
+            return
+        # composite.update_state(), twice in robosuite with nothing moving in between
+        arm.origin_pos = np.array(site_xpos[base_sid])
+        arm.origin_ori = np.array(site_xmat[base_sid].reshape([3, 3]))
+        # arm.update(): reference site, joints, mass matrix (lite physics: no forward)
+        jacp, jacr = np.zeros((3, nv)), np.zeros((3, nv))
+        mujoco.mj_jacSite(model, data, jacp, jacr, ref_sid)
+        arm.ref_pos[:] = np.array(site_xpos[ref_sid])
+        arm.ref_ori_mat[:, :] = np.array(site_xmat[ref_sid].reshape([3, 3]))
+        arm.ref_pos_vel[:] = np.dot(jacp, qvel)
+        arm.ref_ori_vel[:] = np.dot(jacr, qvel)
+        arm.J_pos[:, :] = jacp[:, arm_cols]
+        arm.J_ori[:, :] = jacr[:, arm_cols]
+        arm.J_full[:, :] = np.vstack([arm.J_pos, arm.J_ori])
+        arm.joint_pos = np.array(qpos[arm_q])
+        arm.joint_vel = np.array(qvel[arm_cols])
+        full = np.ndarray(shape=(nv, nv), dtype=np.float64, order="C")
+        mujoco.mj_fullM(model, full, data.qM)
+        mass_matrix = full[arm_cols, :][:, arm_cols]
+        arm.mass_matrix = mass_matrix
+        # OSC's run_controller
+        desired_world_pos = arm.origin_pos + np.dot(arm.origin_ori, arm.goal_pos)
+        desired_world_ori = np.dot(arm.origin_ori, arm.goal_ori)
+        ori_error = orientation_error(desired_world_ori, arm.ref_ori_mat)
+        position_error = desired_world_pos - arm.ref_pos
+        base_jacp, base_jacr = np.zeros((3, nv)), np.zeros((3, nv))
+        mujoco.mj_jacSite(model, data, base_jacp, base_jacr, base_sid)
+        vel_pos_error = -(arm.ref_pos_vel - np.dot(base_jacp, qvel))
+        desired_force = np.multiply(position_error, kp_pos) + np.multiply(vel_pos_error, kd_pos)
+        vel_ori_error = -(arm.ref_ori_vel - np.dot(base_jacr, qvel))
+        desired_torque = np.multiply(ori_error, kp_ori) + np.multiply(vel_ori_error, kd_ori)
+        lambda_full, lambda_pos, lambda_ori, nullspace_matrix = opspace_matrices(mass_matrix, arm.J_full, arm.J_pos, arm.J_ori)
+        decoupled_wrench = np.concatenate([np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)])
+        torques = np.dot(arm.J_full.T, decoupled_wrench) + qfrc_bias[arm_cols]
+        torques += nullspace_torques(mass_matrix, nullspace_matrix, arm.initial_joint, arm.joint_pos, arm.joint_vel)
+        arm.torques = torques
+        # the gripper's update(); its command does not change within a control step
+        grip.joint_pos = np.array(qpos[grip_q])
+        grip.joint_vel = np.array(qvel[grip_v])
+        ctrl[arm_act] = np.clip(torques, arm_low, arm_high)
+        ctrl[grip_act] = grip_ctrl[0]
+
+    pre_action.__wrapped__ = original  # type: ignore[attr-defined]
+    return pre_action
+
+
+def _lean_observables(raw: Any) -> Any | None:
+    """robosuite's ``_update_observables`` that, at substeps where no observable samples or
+    resets its timer, only advances the timers. None unless every enabled observable runs on
+    the same clock with no delay (then they all sample at the same substeps)."""
+    from robosuite.utils.observables import NO_DELAY
+
+    observables = [o for o in raw._observables.values() if o._enabled]
+    if not observables:
+        return None
+    first = observables[0]
+    clock = (first._sampling_timestep, first._time_since_last_sample, first._sampled)
+    if any((o._sampling_timestep, o._time_since_last_sample, o._sampled) != clock or o._delayer is not NO_DELAY or o._current_delay != 0.0 for o in observables):
+        return None
+    original = functools.partial(type(raw)._update_observables, raw)
+    dt, period = raw.model_timestep, first._sampling_timestep
+
+    def update_observables(force: bool = False) -> None:
+        elapsed = first._time_since_last_sample + dt  # what each observable's update adds
+        if force or (not first._sampled and period - 0.0 >= elapsed) or elapsed >= period:
+            original(force=force)
+            return
+        for o in observables:
+            o._time_since_last_sample = elapsed
+
+    update_observables.__wrapped__ = original  # type: ignore[attr-defined]
+    return update_observables

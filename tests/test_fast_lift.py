@@ -32,8 +32,18 @@ def scripted(layout):
     return act
 
 
+def exact_state(env):
+    """robosuite's own float64 observation (before LiftEnv's float32 cast) and the physics state."""
+    raw = env.unwrapped.robosuite_env
+    observed = raw._get_observations()  # the observables' current values; samples nothing
+    data = raw.sim.data._data
+    return [np.asarray(v, dtype=np.float64).ravel() for v in observed.values()] + [data.qpos.copy(), data.qvel.copy(), data.ctrl.copy(), np.array([data.time])]
+
+
 def rollouts(backend, observation_set, policy, episodes, horizon, seed=0):
     env = make_env("Lift", horizon=horizon, seed=seed, observation_set=observation_set, env_backend=backend)
+    if backend == "fast":  # the flattened substeps must really be in use, or the comparison is vacuous
+        assert "substeps without a new action flattened" in env.unwrapped.accelerated
     act = scripted(observation_layout(env)) if policy == "scripted" else None
     rng = np.random.default_rng(seed)
     out = []
@@ -43,7 +53,7 @@ def rollouts(backend, observation_set, policy, episodes, horizon, seed=0):
         while not done:
             a = act(obs, t) if act else rng.uniform(-1, 1, 7).astype(np.float32)
             obs, r, term, trunc, info = env.step(a)
-            steps.append((obs, r, term, trunc, info["is_success"]))
+            steps.append((obs, r, term, trunc, info["is_success"], exact_state(env)))
             done, t = term or trunc, t + 1
         out.append(steps)
     env.close()
@@ -53,8 +63,9 @@ def rollouts(backend, observation_set, policy, episodes, horizon, seed=0):
 def assert_identical(a, b):
     for ep_a, ep_b in zip(a, b, strict=True):
         assert np.array_equal(ep_a[0], ep_b[0])
-        for (oa, ra, ta, ua, sa), (ob, rb, tb, ub, sb) in zip(ep_a[1:], ep_b[1:], strict=True):
+        for (oa, ra, ta, ua, sa, xa), (ob, rb, tb, ub, sb, xb) in zip(ep_a[1:], ep_b[1:], strict=True):
             assert np.array_equal(oa, ob) and ra == rb and ta == tb and ua == ub and sa == sb
+            assert len(xa) == len(xb) and all(np.array_equal(u, v) for u, v in zip(xa, xb))
 
 
 @pytest.mark.parametrize("observation_set", OBSERVATION_SETS)
@@ -62,6 +73,19 @@ def assert_identical(a, b):
 def test_fast_lift_step_is_robosuites_bit_for_bit(observation_set, policy):
     fast = rollouts("fast", observation_set, policy, episodes=2, horizon=150)
     assert_identical(fast, rollouts("robosuite", observation_set, policy, episodes=2, horizon=150))
+
+
+def test_acceleration_survives_resets_without_stacking():
+    """Each reset builds new controllers; the shortcuts are rebuilt on robosuite's own methods,
+    never wrapped around the previous reset's."""
+    env = make_env("Lift", horizon=20, seed=0, observation_set="robosuite-1.4.0")
+    first = list(env.unwrapped.accelerated)
+    for k in range(3):
+        env.reset(seed=k)
+    assert env.unwrapped.accelerated == first
+    raw = env.unwrapped.robosuite_env
+    assert raw._pre_action.__wrapped__.func is type(raw)._pre_action
+    assert raw._update_observables.__wrapped__.func is type(raw)._update_observables
 
 
 def test_scripted_policy_makes_contact_and_lifts_the_cube():
