@@ -25,6 +25,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numpy.core.umath import clip as _clip
 
 __all__ = ["accelerate"]
 
@@ -136,64 +137,76 @@ def _lean_substeps(raw: Any) -> Any | None:
     site_xpos, site_xmat, qpos, qvel, qfrc_bias, ctrl = data.site_xpos, data.site_xmat, data.qpos, data.qvel, data.qfrc_bias, data.ctrl
     ref_sid = sim.model.site_name2id(arm.ref_name)
     base_sid = sim.model.site_name2id(f"{arm.naming_prefix}{arm.part_name}_center")
-    arm_cols, grip_q, grip_v = arm.qvel_index, grip.qpos_index, grip.qvel_index
-    arm_q = arm.qpos_index
-    arm_act = robot._ref_actuators_indexes_dict[arm_name]
-    grip_act = robot._ref_actuators_indexes_dict[grip_name]
-    arm_low = sim.model.actuator_ctrlrange[arm_act, 0]
-    arm_high = sim.model.actuator_ctrlrange[arm_act, 1]
+    # robosuite indexes with lists; a slice selects the same entries without converting the list
+    index = [_as_slice(i) for i in (arm.qpos_index, arm.qvel_index, grip.qpos_index, grip.qvel_index,
+                                   robot._ref_actuators_indexes_dict[arm_name], robot._ref_actuators_indexes_dict[grip_name])]  # fmt: skip
+    if any(i is None for i in index):
+        return None
+    arm_q, arm_v, grip_q, grip_v, arm_act, grip_act = index
+    arm_low = sim.model.actuator_ctrlrange[arm_act, 0].copy()
+    arm_high = sim.model.actuator_ctrlrange[arm_act, 1].copy()
     kp_pos, kp_ori, kd_pos, kd_ori = arm.kp[0:3], arm.kp[3:6], arm.kd[0:3], arm.kd[3:6]
+    # MuJoCo zeroes and fills these whole at every call, so they are reused
+    jacp, jacr, base_jacp, base_jacr = (np.zeros((3, nv)) for _ in range(4))
+    full = np.zeros((nv, nv))
+    sample = full[arm.qvel_index, :][:, arm.qvel_index]
+    if not sample.flags.f_contiguous:  # the numba kernels see robosuite's mass-matrix layout
+        return None
     original = functools.partial(type(raw)._pre_action, raw)  # the class's, not a previous acceleration's
     grip_ctrl: list[np.ndarray] = []  # the action substep's gripper command, reused by the rest
 
     def pre_action(action: np.ndarray, policy_step: bool = False) -> None:
         if policy_step or not grip_ctrl:
             original(action, policy_step)
-            grip_ctrl[:] = [np.array(ctrl[grip_act])]
+            grip_ctrl[:] = [ctrl[grip_act].copy()]
             return
         # composite.update_state(), twice in robosuite with nothing moving in between
-        arm.origin_pos = np.array(site_xpos[base_sid])
-        arm.origin_ori = np.array(site_xmat[base_sid].reshape([3, 3]))
+        arm.origin_pos = site_xpos[base_sid].copy()
+        arm.origin_ori = site_xmat[base_sid].reshape(3, 3).copy()
         # arm.update(): reference site, joints, mass matrix (lite physics: no forward)
-        jacp, jacr = np.zeros((3, nv)), np.zeros((3, nv))
         mujoco.mj_jacSite(model, data, jacp, jacr, ref_sid)
-        arm.ref_pos[:] = np.array(site_xpos[ref_sid])
-        arm.ref_ori_mat[:, :] = np.array(site_xmat[ref_sid].reshape([3, 3]))
+        arm.ref_pos[:] = site_xpos[ref_sid]
+        arm.ref_ori_mat[:, :] = site_xmat[ref_sid].reshape(3, 3)
         arm.ref_pos_vel[:] = np.dot(jacp, qvel)
         arm.ref_ori_vel[:] = np.dot(jacr, qvel)
-        arm.J_pos[:, :] = jacp[:, arm_cols]
-        arm.J_ori[:, :] = jacr[:, arm_cols]
-        arm.J_full[:, :] = np.vstack([arm.J_pos, arm.J_ori])
-        arm.joint_pos = np.array(qpos[arm_q])
-        arm.joint_vel = np.array(qvel[arm_cols])
-        full = np.ndarray(shape=(nv, nv), dtype=np.float64, order="C")
+        J_pos, J_ori, J_full = arm.J_pos, arm.J_ori, arm.J_full
+        J_pos[:, :] = jacp[:, arm_v]
+        J_ori[:, :] = jacr[:, arm_v]
+        J_full[:3] = J_pos
+        J_full[3:] = J_ori
+        joint_pos = arm.joint_pos = qpos[arm_q].copy()
+        joint_vel = arm.joint_vel = qvel[arm_v].copy()
         mujoco.mj_fullM(model, full, data.qM)
-        mass_matrix = full[arm_cols, :][:, arm_cols]
-        arm.mass_matrix = mass_matrix
+        mass_matrix = arm.mass_matrix = np.asfortranarray(full[arm_v, arm_v])
         # OSC's run_controller
-        desired_world_pos = arm.origin_pos + np.dot(arm.origin_ori, arm.goal_pos)
-        desired_world_ori = np.dot(arm.origin_ori, arm.goal_ori)
-        ori_error = orientation_error(desired_world_ori, arm.ref_ori_mat)
+        origin_ori = arm.origin_ori
+        desired_world_pos = arm.origin_pos + np.dot(origin_ori, arm.goal_pos)
+        ori_error = orientation_error(np.dot(origin_ori, arm.goal_ori), arm.ref_ori_mat)
         position_error = desired_world_pos - arm.ref_pos
-        base_jacp, base_jacr = np.zeros((3, nv)), np.zeros((3, nv))
         mujoco.mj_jacSite(model, data, base_jacp, base_jacr, base_sid)
         vel_pos_error = -(arm.ref_pos_vel - np.dot(base_jacp, qvel))
         desired_force = np.multiply(position_error, kp_pos) + np.multiply(vel_pos_error, kd_pos)
         vel_ori_error = -(arm.ref_ori_vel - np.dot(base_jacr, qvel))
         desired_torque = np.multiply(ori_error, kp_ori) + np.multiply(vel_ori_error, kd_ori)
-        lambda_full, lambda_pos, lambda_ori, nullspace_matrix = opspace_matrices(mass_matrix, arm.J_full, arm.J_pos, arm.J_ori)
-        decoupled_wrench = np.concatenate([np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)])
-        torques = np.dot(arm.J_full.T, decoupled_wrench) + qfrc_bias[arm_cols]
-        torques += nullspace_torques(mass_matrix, nullspace_matrix, arm.initial_joint, arm.joint_pos, arm.joint_vel)
+        _, lambda_pos, lambda_ori, nullspace_matrix = opspace_matrices(mass_matrix, J_full, J_pos, J_ori)
+        decoupled_wrench = np.concatenate((np.dot(lambda_pos, desired_force), np.dot(lambda_ori, desired_torque)))
+        torques = np.dot(J_full.T, decoupled_wrench) + qfrc_bias[arm_v]
+        torques += nullspace_torques(mass_matrix, nullspace_matrix, arm.initial_joint, joint_pos, joint_vel)
         arm.torques = torques
         # the gripper's update(); its command does not change within a control step
-        grip.joint_pos = np.array(qpos[grip_q])
-        grip.joint_vel = np.array(qvel[grip_v])
-        ctrl[arm_act] = np.clip(torques, arm_low, arm_high)
+        grip.joint_pos = qpos[grip_q].copy()
+        grip.joint_vel = qvel[grip_v].copy()
+        ctrl[arm_act] = _clip(torques, arm_low, arm_high)  # np.clip's own kernel, without its wrappers
         ctrl[grip_act] = grip_ctrl[0]
 
     pre_action.__wrapped__ = original  # type: ignore[attr-defined]
     return pre_action
+
+
+def _as_slice(index: Any) -> slice | None:
+    """A list of consecutive indices as the slice that selects them, else None."""
+    index = [int(i) for i in index]
+    return slice(index[0], index[-1] + 1) if index and index == list(range(index[0], index[-1] + 1)) else None
 
 
 def _lean_observables(raw: Any) -> Any | None:
