@@ -1,5 +1,9 @@
 """Training throughput on Panda Lift: eecl_lite's TD3 (and TD3+EECL) against Stable-Baselines3's TD3.
 
+SB3 runs twice: on robosuite's own Lift step (``env_backend="robosuite"``, what a user would
+run instead; the headline ratio) and on eecl_lite's fast step, which gives the same numbers,
+so that the two learners are compared apart from the environment.
+
 Measured side by side in one run, one torch thread and one BLAS thread per process. The
 training-phase rate is what matters for long runs, so the warm-up is subtracted: each learner is
 timed for ``warmup`` steps and for ``warmup + steps`` steps, and the rate is ``steps`` over the
@@ -52,7 +56,7 @@ def ours(method: str, total: int, seed: int = 0) -> dict:
             **{f"{k}_s": v for k, v in timers.items()}}  # fmt: skip
 
 
-def sb3(total: int, seed: int = 0) -> dict:
+def sb3(total: int, backend: str, seed: int = 0) -> dict:
     import numpy as np
     import torch
 
@@ -62,7 +66,7 @@ def sb3(total: int, seed: int = 0) -> dict:
 
     from eecl_lite.envs import make_env
 
-    env = TimedEnv(make_env("Lift", horizon=HORIZON, seed=seed))
+    env = TimedEnv(make_env("Lift", horizon=HORIZON, seed=seed, env_backend=backend))
     model = TD3("MlpPolicy", env, learning_rate=1e-3, buffer_size=1_000_000, learning_starts=1000, batch_size=128, tau=0.005,
                 gamma=0.99, train_freq=1, gradient_steps=1, policy_delay=2, target_policy_noise=0.2, target_noise_clip=0.5,
                 action_noise=NormalActionNoise(np.zeros(7), 0.1 * np.ones(7)), policy_kwargs={"net_arch": [400, 300]},
@@ -84,13 +88,13 @@ class TimedEnv(gym.Wrapper):
         return out
 
 
-def env_only(steps: int) -> dict:
-    """robosuite alone under uniformly random actions: the anchors' 'env only' figure."""
+def env_only(steps: int, backend: str) -> dict:
+    """The Lift env alone under uniformly random actions: the anchors' 'env only' figure."""
     import numpy as np
 
     from eecl_lite.envs import make_env
 
-    env, rng = make_env("Lift", horizon=HORIZON, seed=0), np.random.default_rng(0)
+    env, rng = make_env("Lift", horizon=HORIZON, seed=0, env_backend=backend), np.random.default_rng(0)
     env.reset(seed=0)
     start = time.perf_counter()
     for t in range(steps):
@@ -118,7 +122,12 @@ def spin(kind: str, seconds: float = 8.0) -> float:
 
 def job(spec: tuple[str, str, int]) -> dict:
     impl, method, total = spec
-    out = sb3(total) if impl == "sb3" else env_only(total) if impl == "robosuite" else ours(method, total)
+    if impl.startswith("sb3"):
+        out = sb3(total, "fast" if impl == "sb3 on the fast env" else "robosuite")
+    elif impl.startswith("env alone"):
+        out = env_only(total, impl.removeprefix("env alone, "))
+    else:
+        out = ours(method, total)
     return {"impl": impl, "method": method, "total_steps": total, **out}
 
 
@@ -127,8 +136,9 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1500, help="timed training steps after the 1000-step warm-up")
     args = parser.parse_args()
     warm, full = 1000, 1000 + args.steps
-    specs = [(impl, method, n) for n in (warm, full) for impl, method in (("eecl_lite", "td3"), ("eecl_lite", "eecl"), ("sb3", "td3"))]
-    specs.append(("robosuite", "random actions", args.steps))
+    learners = (("eecl_lite", "td3"), ("eecl_lite", "eecl"), ("sb3", "td3"), ("sb3 on the fast env", "td3"))
+    specs = [(impl, method, n) for n in (warm, full) for impl, method in learners]
+    specs += [(f"env alone, {backend}", "random actions", args.steps) for backend in ("robosuite", "fast")]
     rows = []
     # One job at a time, each in a fresh process, so no run inherits another's warmed-up torch.
     with mp.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
@@ -143,8 +153,8 @@ def main() -> None:
     import pandas as pd
 
     df = pd.DataFrame(rows)
-    env_alone = df[df.impl == "robosuite"].iloc[0]
-    df = df[df.impl != "robosuite"]
+    env_alone = {impl.removeprefix("env alone, "): g.iloc[0] for impl, g in df[df.impl.str.startswith("env alone")].groupby("impl")}
+    df = df[~df.impl.str.startswith("env alone")]
     rates = []
     for (impl, method), g in df.groupby(["impl", "method"]):
         g = g.set_index("total_steps")
@@ -170,7 +180,7 @@ def main() -> None:
         "machine": {kind: machine_two[kind] / machine_one[kind] for kind in machine_one},
     }  # fmt: skip
     scaling["ratio"] = scaling["two_processes_steps_per_s"] / scaling["one_process_steps_per_s"]
-    env_only_ms = env_alone["train_s"] / args.steps * 1e3
+    env_only_ms = {backend: row["train_s"] / args.steps * 1e3 for backend, row in env_alone.items()}
     RESULTS.mkdir(exist_ok=True)
     rates.to_csv(RESULTS / "throughput.csv.tmp", index=False)
     (RESULTS / "throughput.csv.tmp").replace(RESULTS / "throughput.csv")
@@ -179,14 +189,16 @@ def main() -> None:
     meta = {**provenance(), "steps": args.steps, "env_only_ms_per_step": env_only_ms, "scaling": scaling}
     (RESULTS / "throughput.json").write_text(json.dumps(meta, indent=2) + "\n")
     print(rates.round(2).to_string(index=False))
-    print(f"robosuite Lift alone, random actions: {env_only_ms:.2f} ms/step")
-    sb3_row = rates.query("impl == 'sb3'").iloc[0]
-    for method in ("td3", "eecl"):
-        r = rates.query("impl == 'eecl_lite' and method == @method").iloc[0]
-        print(f"eecl_lite {method} / SB3 TD3 training steps/s: {r.train_steps_per_s / sb3_row.train_steps_per_s:.2f}x (target 1.6x); "
-              f"time per step outside env.step {sb3_row.learner_ms_per_step:.2f} / {r.learner_ms_per_step:.2f} ms "
-              f"= {sb3_row.learner_ms_per_step / r.learner_ms_per_step:.2f}x")  # fmt: skip
-    print(f"two processes / one process: {scaling['ratio']:.2f}x (target 1.8x); the machine itself: "
+    print(f"Lift env alone, random actions: robosuite {env_only_ms['robosuite']:.2f} ms/step, fast {env_only_ms['fast']:.2f} ms/step")
+    for sb3_impl in ("sb3", "sb3 on the fast env"):
+        sb3_row = rates.query("impl == @sb3_impl").iloc[0]
+        for method in ("td3", "eecl"):
+            r = rates.query("impl == 'eecl_lite' and method == @method").iloc[0]
+            print(f"eecl_lite {method} / {sb3_impl} TD3 training steps/s: {r.train_steps_per_s / sb3_row.train_steps_per_s:.2f}x"
+                  + (" (target 2x)" if sb3_impl == "sb3" and method == "td3" else "")
+                  + f"; time per step outside env.step {sb3_row.learner_ms_per_step:.2f} / {r.learner_ms_per_step:.2f} ms "
+                  f"= {sb3_row.learner_ms_per_step / r.learner_ms_per_step:.2f}x")  # fmt: skip
+    print(f"two processes / one process: {scaling['ratio']:.2f}x; the machine itself: "
           + ", ".join(f"{k} {v:.2f}x" for k, v in scaling["machine"].items()))
 
 

@@ -104,6 +104,9 @@ class TD3:
             self.critic.parameters(), lr=cfg.critic_lr, weight_decay=cfg.critic_weight_decay, fused=True
         )
         self.total_it = 0  # critic updates so far; the actor moves when total_it % d == 0
+        # Parameter lists built once: walking the modules for them costs more than the lerp they feed.
+        self._actor_params = list(self.actor.parameters())
+        self._soft_pairs = [(list(target.parameters()), list(net.parameters())) for net, target in ((self.critic, self.critic_target), (self.actor, self.actor_target))]
         self._half_range = torch.as_tensor((high - low) / 2)
         self._low, self._high = torch.as_tensor(low), torch.as_tensor(high)
 
@@ -159,7 +162,7 @@ class TD3:
         self.actor_optimizer.zero_grad(set_to_none=True)
         # Gradients for phi only: the critic's weight gradients from this loss would be discarded
         # (the critic's next step zeroes them first), so they are not computed.
-        loss_pi.backward(inputs=list(self.actor.parameters()))
+        loss_pi.backward(inputs=self._actor_params)
         self.actor_optimizer.step()
         self.soft_update()
         return {"critic_loss": loss_q.detach().item(), "actor_loss": loss_pi.detach().item()}
@@ -167,9 +170,8 @@ class TD3:
     @torch.no_grad()
     def soft_update(self) -> None:
         """theta' <- tau * theta + (1 - tau) * theta', for actor and critics."""
-        tau = self.config.tau
-        for net, target in ((self.critic, self.critic_target), (self.actor, self.actor_target)):
-            torch._foreach_lerp_(list(target.parameters()), list(net.parameters()), tau)
+        for targets, params in self._soft_pairs:
+            torch._foreach_lerp_(targets, params, self.config.tau)
 
     # -- checkpoints --------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
