@@ -1,0 +1,83 @@
+"""The performance targets and what the committed benchmark results say of each.
+
+``table()`` reads ``benchmarks/results`` and returns one row per target: what was measured and
+whether it meets the target (None where the figure is only reported). ``make bench`` prints it
+after the benchmarks; chapter 9 shows the same table.
+
+    python benchmarks/targets.py
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def _read(results: Path, name: str) -> pd.DataFrame | dict | None:
+    path = results / name
+    if not path.exists():
+        return None
+    return pd.read_csv(path) if path.suffix == ".csv" else json.loads(path.read_text())
+
+
+def table(results: Path = RESULTS) -> pd.DataFrame:
+    """Target, measured value and whether it is met, for every figure the results hold."""
+    rows: list[tuple[str, str, bool | None]] = []
+    cost = _read(results, "eecl_cost.csv")
+    if cost is not None:
+        lift1k = cost[(cost["states"] == "lift") & (cost["max_states"] == 1000)].set_index("index")["us_per_step"]
+        ratio = lift1k["sklearn KDTree, rebuilt (authors)"] / lift1k["eecl_lite"]
+        rows.append(("EECL at 1,000 real Lift states: ≤ 50 µs/step and ≥ 30× cheaper than the authors' rebuilt KD-tree",
+                     f"{lift1k['eecl_lite']:.1f} µs/step, {ratio:.0f}×", bool(lift1k["eecl_lite"] <= 50 and ratio >= 30)))
+        for kind in ("lift", "random"):
+            big = cost[(cost["states"] == kind) & (cost["max_states"] == 100_000) & (cost["index"] == "eecl_lite")]
+            what = f"EECL at 100,000 {'real Lift' if kind == 'lift' else 'random 60-D'} states: ≤ 1 ms/step"
+            rows.append((what, f"{big['us_per_step'].iloc[0]:.0f} µs/step", bool(big["us_per_step"].iloc[0] <= 1000)) if len(big) else (what, "not measured", None))
+    tp, meta = _read(results, "throughput.csv"), _read(results, "throughput.json")
+    if tp is not None and meta is not None:
+        sb3 = tp[tp["impl"] == "sb3"].iloc[0]
+        sb3_fast = tp[tp["impl"] == "sb3 on the fast env"].iloc[0]
+        td3 = tp[(tp["impl"] == "eecl_lite") & (tp["method"] == "td3")].iloc[0]
+        r = td3["train_steps_per_s"] / sb3["train_steps_per_s"]
+        rows.append(("Lift training step, TD3, default (bit-identical) path: ≥ 2× SB3's TD3 on robosuite's own step", f"{r:.2f}×", bool(r >= 2)))
+        rows.append(("the same with opt-in arithmetic paths: ≥ 3×, with equivalence curves", "no opt-in path offered", False))
+        rows.append(("the same against SB3 on the fast step (isolates the learner)",
+                     f"{td3['train_steps_per_s'] / sb3_fast['train_steps_per_s']:.2f}×", None))
+    share = _read(results, "eecl_share.json")
+    if share is not None:
+        lo, hi = share["eecl_share_ci95"]
+        rows.append(("EECL's share of a TD3+EECL step: ≤ 2%", f"{share['eecl_share_mean']:.2%} (95% CI {lo:.2%}–{hi:.2%}, "
+                     f"{share['seeds']} seeds)", bool(hi <= 0.02)))  # fmt: skip
+    env = _read(results, "env_step.json")
+    if env is not None:
+        rows.append(("Lift env step: ≥ 3× robosuite's, bit-identical", f"{env['ratio_median']:.2f}× (rounds {env['ratio_min']:.2f}–"
+                     f"{env['ratio_max']:.2f}×)", bool(env["ratio_median"] >= 3)))  # fmt: skip
+    upd = _read(results, "update_time.csv")
+    if upd is not None:
+        ours = upd[upd["what"].str.contains("eecl_lite")].iloc[0]
+        products = upd[upd["what"] == "matrix products alone"].iloc[0]
+        peak = upd[upd["what"].str.startswith("1024")].iloc[0]["gflop_per_s"]
+        overhead = ours["ms"] - products["ms"]
+        rows.append(("one TD3 update, default path: the overhead around the products at most half of 4.7 ms (9.9 − 5.2)",
+                     f"{overhead:.2f} ms of {ours['ms']:.2f} ms", bool(overhead <= 4.7 / 2)))
+        rows.append(("achieved GFLOP/s of one update, against one core's peak", f"{ours['gflop_per_s']:.0f} of {peak:.0f} GFLOP/s", None))
+    if meta is not None:
+        sc = meta["scaling"]
+        rows.append(("sweep throughput, 2 workers vs 1, beside the machine's own scaling",
+                     f"{sc['ratio']:.2f}× (machine: " + ", ".join(f"{k} {v:.2f}×" for k, v in sc["machine"].items()) + ")", None))
+    return pd.DataFrame(rows, columns=["target", "measured", "met"])
+
+
+def main() -> None:
+    t = table()
+    t["met"] = t["met"].map(lambda ok: "—" if ok is None else ("yes" if ok else "NO"))
+    with pd.option_context("display.max_colwidth", 120, "display.width", 250):
+        print(t.to_string(index=False))
+
+
+if __name__ == "__main__":
+    main()
