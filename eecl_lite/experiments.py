@@ -25,11 +25,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from eecl_lite.config import EECLConfig, RunConfig
+from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs"]
 
@@ -189,6 +192,79 @@ def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
     return runs
 
 
+#: The plan's learning gate (book/plan.md): both TD3 pilot seeds score at least this much.
+GATE_RETURN = 100.0
+
+
+@dataclass(frozen=True)
+class Gate:
+    """The learning gate at ``step``: "passed", "failed" or "undecided", from TD3's pilot seeds'
+    mean evaluation returns there (None: that seed has not reached the step)."""
+
+    step: int
+    verdict: str
+    returns: dict[int, float | None]
+
+    def sentence(self) -> str:
+        scores = ", ".join(f"seed {s}: " + (f"{v:.1f}" if v is not None else "not there yet") for s, v in self.returns.items())
+        if self.verdict == "undecided":
+            return f"**Learning gate at {self.step:,} steps: not yet decidable** ({scores}; the gate asks for at least {GATE_RETURN:g} on every TD3 pilot seed)."
+        return f"**Learning gate at {self.step:,} steps: {'passed' if self.verdict == 'passed' else 'not passed'}.** TD3's pilot seeds score {scores} (the gate asks for at least {GATE_RETURN:g} on every one)."
+
+
+def learning_gate(profile: str, store: str | os.PathLike[str], step: int | None = None) -> Gate:
+    """The plan's gate at ``step`` (default: the profile's milestone). One seed below the bar
+    decides a failure; a pass needs every TD3 pilot seed there."""
+    step = step or _profile(profile).milestone
+    td3 = [c for g, c in study_runs(profile) if g == "pilot" and c.method == "td3"]
+    started = [c for c in td3 if progress(c, store) > 0]
+    evals = load_evals(started, store, partial=True) if started else None
+    returns: dict[int, float | None] = {}
+    for c in td3:
+        row = evals[(evals["seed"] == c.seed) & (evals["step"] == step)] if evals is not None and len(evals) else []
+        returns[c.seed] = float(row["return_mean"].iloc[0]) if len(row) else None
+    if any(v is not None and v < GATE_RETURN for v in returns.values()):
+        verdict = "failed"
+    elif all(v is not None for v in returns.values()):
+        verdict = "passed"
+    else:
+        verdict = "undecided"
+    return Gate(step, verdict, returns)
+
+
+def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> int:
+    """The study in the plan's order, with its learning gate between the stages.
+
+    1. The pilot to the milestone.
+    2. The gate there. If it passes: every other run to the milestone, then everything to its
+       budget (the pilot to 500k last). If it fails, nothing is spent on the headline: the pilot
+       continues to its full budget and the gate is taken again there; the headline must then be
+       redefined at a budget where TD3 learns, which is a decision for the plan, not the sweep.
+    """
+    from eecl_lite.sweep import is_paused, sweep
+
+    runs = study_runs(profile)
+    pilot = [c for g, c in runs if g == "pilot"]
+    milestone = _profile(profile).milestone
+    sweep(pilot, store, until=milestone, **kwargs)
+    if is_paused(store):
+        return 0
+    gate = learning_gate(profile, store, milestone)
+    print(gate.sentence().replace("**", ""), flush=True)
+    if gate.verdict == "passed":
+        return sweep(all_runs(profile), store, milestone=milestone, **kwargs)
+    if gate.verdict == "undecided":
+        print("the gate cannot be taken (a pilot run failed or its logs are missing): nothing else is trained", flush=True)
+        return 0
+    sweep(pilot, store, **kwargs)
+    if is_paused(store):
+        return 0
+    again = learning_gate(profile, store, max(c.total_steps for c in pilot))
+    print(again.sentence().replace("**", ""), flush=True)
+    print("the headline is not trained: the plan must define it at a budget where TD3 learns (book/plan.md)", flush=True)
+    return 0
+
+
 def all_runs(profile: str) -> list[RunConfig]:
     """Every run the book needs at ``profile``, without duplicates, headline comparison first
     (if a sweep is cut short, what it finished is the most useful part)."""
@@ -223,9 +299,14 @@ def main(argv: list[str] | None = None) -> int:
     milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
     if args.status or args.list:
         print_status(runs, store, args.checkpoint_dir, milestone)
+        if args.profile.startswith("study"):
+            print(learning_gate(args.profile, store).sentence().replace("**", ""))
         return 0
-    return sweep(runs, store, workers=args.workers, milestone=milestone, checkpoint_root=args.checkpoint_dir, retry_failed=args.retry_failed,
-                 executor=args.executor, address=args.address)
+    options = {"workers": args.workers, "checkpoint_root": args.checkpoint_dir, "retry_failed": args.retry_failed,
+               "executor": args.executor, "address": args.address}  # fmt: skip
+    if args.profile.startswith("study") and args.milestone is None:
+        return study_sweep(args.profile, store, **options)
+    return sweep(runs, store, milestone=milestone, **options)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 from eecl_lite.store import ensure, is_done, is_failed, is_locked, progress, run_dir
 
-__all__ = ["sweep", "pause", "status", "print_status"]
+__all__ = ["sweep", "pause", "is_paused", "status", "print_status"]
 
 
 def sweep(
@@ -32,8 +32,10 @@ def sweep(
     retry_failed: bool = False,
     executor: str = "local",
     address: str | None = None,
+    until: int | None = None,
 ) -> int:
-    """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets. Exit status 0.
+    """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets (or only to
+    step ``until``, where a run stops with a checkpoint). Exit status 0.
 
     ``executor`` is "local" (``store.ensure``: one process per run, ``workers`` at a time) or
     "ray" (``ray_executor.ensure_ray``: one Ray task per run, locally or on the cluster at ``address``).
@@ -45,11 +47,14 @@ def sweep(
             if is_failed(c, store):
                 (run_dir(c, store) / rf.FAILED).replace(run_dir(c, store) / "failed.previous.json")
                 checkpoints.discard(checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root))
-    todo = [c for c in runs if not is_done(c, store)]
-    print(f"{len(todo)} of {len(runs)} runs to train into {store}", flush=True)
-    stages = [milestone, None] if milestone is not None and any(c.total_steps > milestone for c in todo) else [None]
+    todo = [c for c in runs if not is_done(c, store) and (until is None or progress(c, store) < min(until, c.total_steps))]
+    print(f"{len(todo)} of {len(runs)} runs to train into {store}" + (f" (to step {until:,})" if until is not None else ""), flush=True)
+    if until is not None:
+        stages: list[int | None] = [until]
+    else:
+        stages = [milestone, None] if milestone is not None and any(c.total_steps > milestone for c in todo) else [None]
     for stop_at in stages:
-        if stop_at is not None:
+        if stop_at is not None and until is None:
             print(f"milestone: every run to step {stop_at} first", flush=True)
         if executor == "ray":
             from eecl_lite.ray_executor import ensure_ray
@@ -67,6 +72,11 @@ def sweep(
     if failed:
         print(f"{len(failed)} run(s) failed (see their failed.json; retry with --retry-failed): {', '.join(failed)}")
     return 0
+
+
+def is_paused(store: str | os.PathLike[str]) -> bool:
+    """Whether a pause was asked for (the sweep stops starting runs while it is)."""
+    return (Path(store) / rf.PAUSE_FILE).exists()
 
 
 def pause(store: str | os.PathLike[str]) -> int:

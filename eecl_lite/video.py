@@ -3,6 +3,11 @@
 A finished run keeps its policy twice: ``policy.pt`` (float32, local, not committed) and
 ``policy.npz`` (float16, about 0.3 MB, committed), so a video can be rendered again on any clone
 without retraining. ``load_policy`` prefers the exact float32 weights and says which it used.
+
+A run still training has a policy at each checkpoint. ``save_checkpoint_policy`` copies the
+actor of the checkpoint at a given step into ``policy-<step>.npz`` (float32, compressed, about
+0.5 MB, committed), so its video replays the logged evaluation episode exactly. The study's long
+runs use it at the 200k milestone, whose policy is the headline's final one.
 """
 
 from __future__ import annotations
@@ -18,38 +23,86 @@ from eecl_lite.config import RunConfig
 from eecl_lite.envs import episode_seed, make_env, render_frame
 from eecl_lite.td3 import Actor
 
-__all__ = ["save_policy_fp16", "load_policy", "rollout_frames", "save_gif", "frame_strip", "POLICY_FP16"]
+__all__ = ["save_policy_fp16", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "frame_strip", "POLICY_FP16"]
 
 POLICY_FP16 = "policy.npz"
 
 
-def save_policy_fp16(actor: Actor, run_dir: Path) -> None:
-    """The actor's weights in float16, compressed, beside the run's logs."""
+def policy_file(step: int | None) -> str:
+    """``policy.npz`` for a finished run's final policy, ``policy-<step>.npz`` for a checkpoint's."""
+    return POLICY_FP16 if step is None else f"policy-{int(step)}.npz"
+
+
+def _save_npz(state: dict[str, torch.Tensor], path: Path, dtype: type = np.float16) -> Path:
     import io
 
     buf = io.BytesIO()
-    np.savez_compressed(buf, **{k: v.detach().numpy().astype(np.float16 if k.startswith("net.") else np.float32)
-                                for k, v in actor.state_dict().items()})  # fmt: skip
-    rf.atomic_write(run_dir / POLICY_FP16, buf.getvalue())
+    np.savez_compressed(buf, **{k: v.detach().numpy().astype(dtype if k.startswith("net.") else np.float32)
+                                for k, v in state.items()})  # fmt: skip
+    rf.atomic_write(path, buf.getvalue())
+    return path
 
 
-def load_policy(run_dir: Path) -> tuple[Actor, RunConfig, str]:
-    """The run's actor (float32 ``policy.pt`` if present, else the float16 copy), its config, and which file."""
+def save_policy_fp16(actor: Actor, run_dir: Path) -> None:
+    """The actor's weights in float16, compressed, beside the run's logs."""
+    _save_npz(actor.state_dict(), run_dir / POLICY_FP16)
+
+
+def save_checkpoint_policy(run_dir: Path, step: int, checkpoint_root: str | Path | None = None) -> Path:
+    """Copy the actor of the run's checkpoint at ``step`` to ``policy-<step>.npz`` in the run folder."""
+    from eecl_lite import checkpoints
+
+    run_dir = Path(run_dir)
+    path = checkpoints.checkpoint_dir(run_dir.parent, run_dir.name, checkpoint_root) / f"checkpoint-{int(step)}.pt"
+    if not path.exists():
+        raise FileNotFoundError(f"{run_dir.name}: no checkpoint at step {step} ({path}); the last two are kept, so export it while it exists")
+    state = torch.load(path, weights_only=False, map_location="cpu")
+    if int(state["t"]) != int(step):
+        raise ValueError(f"{path} holds step {state['t']}, not {step}")
+    # float32 (~0.5 MB compressed): the video's episode then replays the logged evaluation exactly
+    return _save_npz(state["agent"]["actor"], run_dir / policy_file(step), np.float32)
+
+
+def load_policy(run_dir: Path, step: int | None = None) -> tuple[Actor, RunConfig, str]:
+    """The run's actor, its config, and which file it came from.
+
+    Without ``step``: the final policy (float32 ``policy.pt`` if present, else the float16 copy).
+    With ``step``: the checkpoint's policy saved by ``save_checkpoint_policy``.
+    """
     config = RunConfig.from_dict(json.loads((run_dir / rf.CONFIG).read_text())["config"])
-    exact = run_dir / "policy.pt"
-    state = torch.load(exact, weights_only=True) if exact.exists() else {k: torch.as_tensor(v.astype(np.float32)) for k, v in np.load(run_dir / POLICY_FP16).items()}
+    exact, fp16 = run_dir / "policy.pt", run_dir / policy_file(step)
+    if step is None and exact.exists():
+        source, state = exact, torch.load(exact, weights_only=True)
+    elif fp16.exists():  # float16 (final) or float32 (checkpoint) weights
+        source, state = fp16, {k: torch.as_tensor(v.astype(np.float32)) for k, v in np.load(fp16).items()}
+    else:
+        hint = "save_checkpoint_policy writes it" if step is not None else "the run has not finished"
+        raise FileNotFoundError(f"{run_dir.name}: no {fp16.name} ({hint})")
     env = make_env(config.env, horizon=config.horizon, seed=config.seed, observation_set=config.observation_set) if config.env == "Lift" else make_env(config.env)
     actor = Actor(env.observation_space.shape[0], env.action_space.shape[0], config.td3.hidden_sizes, env.action_space.low, env.action_space.high)
     env.close()
     actor.load_state_dict(state)
-    return actor.eval(), config, exact.name if exact.exists() else POLICY_FP16
+    return actor.eval(), config, source.name
 
 
 @torch.no_grad()
-def rollout_frames(run_dir: Path, episode: int = 0, size: int = 256, every: int = 2, camera: str = "frontview") -> tuple[list[np.ndarray], float]:
+def rollout_frames(run_dir: Path, episode: int = 0, size: int = 256, every: int = 2, camera: str = "frontview",
+                   step: int | None = None) -> tuple[list[np.ndarray], float]:  # fmt: skip
     """Frames (every ``every``-th step) and the return of one noise-free evaluation episode of a
-    finished Lift run: the same initial state as its evaluation episode ``episode``."""
-    actor, config, _ = load_policy(run_dir)
+    Lift run's policy (the final one, or the checkpoint's at ``step``): the same initial state
+    as its evaluation episode ``episode``."""
+    actor, config, _ = load_policy(run_dir, step)
+    # The run's own thread count: another would sum the products in another order, and the
+    # episode would drift away from the one the run logged.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(config.torch_threads)
+    try:
+        return _rollout(actor, config, episode, size, every, camera)
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _rollout(actor: Actor, config: RunConfig, episode: int, size: int, every: int, camera: str) -> tuple[list[np.ndarray], float]:
     env = make_env("Lift", horizon=config.horizon, seed=config.seed, observation_set=config.observation_set, render_size=size)
     obs, _ = env.reset(seed=episode_seed(config.seed + 100, episode))
     frames, ret, done, t = [render_frame(env, camera, size)], 0.0, False, 0

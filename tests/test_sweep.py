@@ -52,8 +52,42 @@ def test_pause_stops_the_smoke_study_at_checkpoints_and_the_status_shows_it(tmp_
     shown = subprocess.run(cmd[:4] + ["--store", str(store), "--status"], capture_output=True, text=True, timeout=60)
     lines = shown.stdout.splitlines()
     assert lines[0].startswith("paused") and first.run_id() in lines[0]
-    assert "not started" in lines[-2] and "0 running" in lines[-1]
+    assert "not started" in lines[-3] and "0 running" in lines[-2]
+    assert lines[-1].startswith("Learning gate at 200 steps")
     assert progress(first, store) >= 100 and not is_done(first, store)
+
+
+def test_learning_gate_follows_the_plan(monkeypatch):
+    """Both TD3 pilot seeds need the bar at the gate's step; one seed below it decides a failure."""
+    import pandas as pd
+
+    from eecl_lite import experiments
+
+    def gate_with(scores):
+        rows = [{"seed": s, "step": 200, "return_mean": v} for s, v in scores.items() if v is not None]
+        monkeypatch.setattr(experiments, "load_evals", lambda *a, **k: pd.DataFrame(rows, columns=["seed", "step", "return_mean"]))
+        monkeypatch.setattr(experiments, "progress", lambda *a: 200)
+        return experiments.learning_gate("study-smoke", "unused")
+
+    assert gate_with({0: 100.0, 1: 250.0}).verdict == "passed"
+    assert gate_with({0: 99.9, 1: 250.0}).verdict == "failed"
+    assert gate_with({0: 120.0, 1: None}).verdict == "undecided"
+    failed_early = gate_with({0: 84.2, 1: None})
+    assert failed_early.verdict == "failed" and "not passed" in failed_early.sentence() and "not there yet" in failed_early.sentence()
+
+
+def test_a_failed_gate_spends_nothing_on_the_headline(tmp_path):
+    """The study sweep trains the pilot to the milestone, takes the gate, and on a failure (a
+    smoke-sized TD3 learns nothing) continues only the pilot, to its full budget."""
+    from eecl_lite.experiments import learning_gate, study_runs, study_sweep
+
+    store = tmp_path / "store"
+    assert study_sweep("study-smoke", store, workers=2) == 0
+    assert learning_gate("study-smoke", store).verdict == "failed"
+    for group, c in study_runs("study-smoke"):
+        assert is_done(c, store) == (group == "pilot"), (group, c.run_id())
+        if group != "pilot":
+            assert progress(c, store) == 0
 
 
 def test_workers_below_one_are_refused():

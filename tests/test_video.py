@@ -24,3 +24,40 @@ def test_finished_lift_run_renders_from_its_committed_fp16_policy(tmp_path):
     assert frames[0].std() > 0  # a rendered scene, not a blank image
     assert save_gif(frames, tmp_path / "policy.gif").stat().st_size > 0
     assert frame_strip(frames, n=4).shape == (64, 4 * 64, 3)
+
+
+def test_checkpoint_policy_replays_the_logged_evaluation_episode_exactly(tmp_path):
+    """A policy saved from a checkpoint (the study's 200k milestone) renders the very episode the
+    run evaluated: the same return, bit for bit, whatever thread count the caller uses."""
+    import pandas as pd
+
+    from eecl_lite.video import save_checkpoint_policy
+
+    config = RunConfig(env="Lift", method="td3", total_steps=400, eval_every=200, eval_episodes=2, horizon=40,
+                       observation_set="robosuite-1.4.0", checkpoint_every=200).replace(start_steps=100, hidden_sizes=(32, 32), batch_size=16)  # fmt: skip
+    ckpts = tmp_path / "ckpt"
+    folder = train(config, tmp_path / "runs", stop_at=200, checkpoint_root=ckpts)
+    path = save_checkpoint_policy(folder, 200, ckpts)
+    assert path.name == "policy-200.npz"
+    logged = pd.read_csv(folder / "eval_episodes.csv").query("step == 200").set_index("episode")["return"]
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        for episode in (0, 1):
+            _, ret = rollout_frames(folder, episode=episode, size=32, every=20, step=200)
+            assert ret == logged[episode]
+    finally:
+        torch.set_num_threads(threads)
+
+
+def test_missing_checkpoint_policy_is_named(tmp_path):
+    import pytest
+
+    from eecl_lite.video import save_checkpoint_policy
+
+    config = RunConfig(env="Pendulum-v1", method="td3", total_steps=300, eval_every=300, eval_episodes=1).replace(start_steps=100, hidden_sizes=(8,), batch_size=8)  # fmt: skip
+    folder = train(config, tmp_path / "runs", checkpoint_root=tmp_path / "ckpt")
+    with pytest.raises(FileNotFoundError, match="no checkpoint at step 123"):
+        save_checkpoint_policy(folder, 123, tmp_path / "ckpt")
+    with pytest.raises(FileNotFoundError, match="policy-123.npz"):
+        load_policy(folder, 123)
