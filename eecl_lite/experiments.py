@@ -249,6 +249,7 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     sweep(pilot, store, until=milestone, **kwargs)
     if is_paused(store):
         return 0
+    _keep_milestone_policies(pilot, store, milestone, kwargs.get("checkpoint_root"))
     gate = learning_gate(profile, store, milestone)
     print(gate.sentence().replace("**", ""), flush=True)
     if gate.verdict == "passed":
@@ -263,6 +264,21 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     print(again.sentence().replace("**", ""), flush=True)
     print("the headline is not trained: the plan must define it at a budget where TD3 learns (book/plan.md)", flush=True)
     return 0
+
+
+def _keep_milestone_policies(runs: list[RunConfig], store: str | os.PathLike[str], step: int, checkpoint_root: Any) -> None:
+    """Save each run's policy at the milestone (``policy-<step>.npz``) before training moves on
+    and the checkpoint there is dropped: the headline's final policies, for the videos."""
+    from eecl_lite.store import run_dir
+    from eecl_lite.video import policy_file, save_checkpoint_policy
+
+    for c in runs:
+        if Path(run_dir(c, store), policy_file(step)).exists() or progress(c, store) < step:
+            continue
+        try:
+            print(f"{c.run_id()}: policy at step {step:,} saved to {save_checkpoint_policy(run_dir(c, store), step, checkpoint_root).name}", flush=True)
+        except FileNotFoundError as err:  # the run stopped past the step (an episode end after it)
+            print(f"{c.run_id()}: {err}", flush=True)
 
 
 def all_runs(profile: str) -> list[RunConfig]:

@@ -85,6 +85,7 @@ def test_a_failed_gate_spends_nothing_on_the_headline(tmp_path):
     assert study_sweep("study-smoke", store, workers=2) == 0
     assert learning_gate("study-smoke", store).verdict == "failed"
     for group, c in study_runs("study-smoke"):
+        assert (store / c.run_id() / "policy-200.npz").exists() == (group == "pilot")  # the milestone's policy, for videos
         assert is_done(c, store) == (group == "pilot"), (group, c.run_id())
         if group != "pilot":
             assert progress(c, store) == 0
