@@ -142,7 +142,7 @@ def _load(configs: Iterable[RunConfig], store: str | os.PathLike[str], name: str
             verify(config, store)
         elif not partial or not path.exists():
             raise FileNotFoundError(f"run {config.run_id()} is not finished in {store}; run the sweep (make sweep) first")
-        df = pd.read_csv(path)
+        df = pd.read_csv(path, float_precision="round_trip")  # the logged numbers, not the nearest neighbour
         for k, v in _config_columns(config).items():
             df[k] = v if not isinstance(v, tuple) else str(v)
         df["finished"] = done

@@ -23,7 +23,7 @@ from eecl_lite.config import RunConfig
 from eecl_lite.envs import episode_seed, make_env, render_frame
 from eecl_lite.td3 import Actor
 
-__all__ = ["save_policy_fp16", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "frame_strip", "POLICY_FP16"]
+__all__ = ["save_policy_fp16", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "gif_bytes", "frame_strip", "POLICY_FP16"]
 
 POLICY_FP16 = "policy.npz"
 
@@ -116,13 +116,22 @@ def _rollout(actor: Actor, config: RunConfig, episode: int, size: int, every: in
     return frames, ret
 
 
-def save_gif(frames: list[np.ndarray], path: Path, fps: int = 10) -> Path:
-    """An animated GIF (plays in any browser, no codec needed)."""
+def gif_bytes(frames: list[np.ndarray], fps: int = 10) -> bytes:
+    """An animated GIF (plays in any browser, no codec needed), as bytes."""
+    import io
+
     from PIL import Image
 
     images = [Image.fromarray(f) for f in frames]
-    images[0].save(path, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0, optimize=True)
-    return path
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0, optimize=True)
+    return buf.getvalue()
+
+
+def save_gif(frames: list[np.ndarray], path: Path, fps: int = 10) -> Path:
+    """An animated GIF file."""
+    rf.atomic_write(Path(path), gif_bytes(frames, fps))
+    return Path(path)
 
 
 def frame_strip(frames: list[np.ndarray], n: int = 6) -> np.ndarray:
