@@ -42,6 +42,9 @@ ALGORITHM_VERSION = 2
 
 CONFIG, EVALS, EVAL_EPISODES, EPISODES = "config.json", "evals.csv", "eval_episodes.csv", "episodes.csv"
 STATES, RESULT, FAILED, LOCK = "states.npy", "result.json", "failed.json", ".lock"
+#: An unfinished run's cost so far (step, wall seconds, phase timers, sittings), rewritten at each
+#: checkpoint so the committed logs carry it; result.json replaces it when the run finishes.
+PROGRESS = "progress.json"
 #: A file in a store that asks every run training into it to stop at its next checkpoint.
 PAUSE_FILE = ".pause"
 #: The logs a finished run's result.json records the hashes of (those that exist).

@@ -355,6 +355,7 @@ class _Run:
             "sittings": self.sittings,
         }  # fmt: skip
         self._write_logs()
+        rf.write_json(self.run_dir / rf.PROGRESS, {"step": self.t, "wall_s": self.wall, "time_s": self.timers, "sittings": self.sittings})
         checkpoints.save(state, self.ckpt_dir, self.t)
         self.last_checkpoint = self.t
 
@@ -389,6 +390,7 @@ class _Run:
 
     def _finish(self, wall: float) -> None:
         self._write_logs()
+        (self.run_dir / rf.PROGRESS).unlink(missing_ok=True)  # result.json below says it all
         rf.atomic_write(self.run_dir / "policy.pt", _torch_bytes(self.agent.actor.state_dict()))
         save_policy_fp16(self.agent.actor, self.run_dir)  # small enough to commit: videos without retraining
         last = self.evals[-1]

@@ -113,3 +113,21 @@ def test_every_sitting_that_trained_a_run_is_recorded(tmp_path):
     sittings = json.loads((folder / "result.json").read_text())["sittings"]
     assert [s["from_step"] for s in sittings] == [0, 400]
     assert [s["env_backend"] for s in sittings] == ["fast", "robosuite"]
+
+
+def test_an_unfinished_run_commits_its_cost_so_far_and_a_finished_one_its_result(tmp_path):
+    """progress.json (step, wall seconds, phase timers, sittings) is rewritten at each checkpoint,
+    so a study chapter can state the cost of runs still training; result.json replaces it."""
+    import json
+
+    from eecl_lite import RunConfig
+    from eecl_lite.train import train
+
+    config = RunConfig(env="Pendulum-v1", method="td3", total_steps=600, eval_every=200, eval_episodes=1,
+                       checkpoint_every=200).replace(start_steps=100, hidden_sizes=(8,), batch_size=8)  # fmt: skip
+    folder = train(config, tmp_path / "runs", stop_at=400, checkpoint_root=tmp_path / "ckpt")
+    progress = json.loads((folder / "progress.json").read_text())
+    assert progress["step"] == 400 and progress["wall_s"] > 0 and progress["time_s"]["update"] > 0
+    assert progress["sittings"][0]["from_step"] == 0
+    train(config, tmp_path / "runs", checkpoint_root=tmp_path / "ckpt")
+    assert not (folder / "progress.json").exists() and (folder / "result.json").exists()
