@@ -1,22 +1,27 @@
 """Statistics and figures for the book: learning curves over seeds and honest comparisons.
 
 Each run contributes one number per metric (seeds are the unit of replication, never
-evaluation episodes), and a comparison reports the difference of means with a bootstrap 95%
-confidence interval and Welch's t-test. With three seeds an interval is wide; the verdict says
-"no detectable difference" unless the interval excludes zero and Welch's p is below 0.05.
+evaluation episodes). The study's comparisons follow its plan (book/plan.md): IQMs with
+stratified or paired bootstrap intervals, the probability of improvement, performance
+profiles, Holm's correction and the smallest detectable effect (``paired_verdict`` and the
+functions above it). The quick profile's chapters use ``compare``: the difference of means with
+a bootstrap 95% interval and Welch's t-test; with three seeds an interval is wide, and the
+verdict says "no detectable difference" unless the interval excludes zero and Welch's p is
+below 0.05.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "held_success", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "held_success", "steps_to", "novel_per_window", "paired_verdict", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -92,17 +97,34 @@ def held_success(eval_episodes: pd.DataFrame, steps: int = HELD_STEPS) -> pd.Dat
 
 
 def per_run(evals: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
-    """One row per run: ``final`` (last evaluation's mean return), ``auc`` (mean over all
-    evaluations, the area under the learning curve per step) and ``final_success``."""
+    """One row per run: ``final`` (last evaluation's mean return), ``auc`` (the plan's area under
+    the curve: the mean over the evaluations after step 0, whose untrained policy says nothing
+    about learning) and ``final_success``."""
     keys = [*by, "seed"]
     last_step = evals.groupby(keys)["step"].transform("max")
     final = evals[evals["step"] == last_step].set_index(keys)
     out = pd.DataFrame({
         "final": final["return_mean"],
         "final_success": final["success_rate"],
-        "auc": evals.groupby(keys)["return_mean"].mean(),
+        "auc": evals[evals["step"] > 0].groupby(keys)["return_mean"].mean(),
     })  # fmt: skip
     return out.reset_index()
+
+
+def steps_to(evals: pd.DataFrame, level: float) -> float:
+    """The first evaluation step of one run whose mean return reaches ``level``; NaN if none
+    has (right-censored at the last step its logs hold)."""
+    hit = evals.loc[evals["return_mean"] >= level, "step"]
+    return float(hit.min()) if len(hit) else float("nan")
+
+
+def novel_per_window(episodes: pd.DataFrame, column: str, window: int = 10_000) -> pd.DataFrame:
+    """Novel states per ``window`` steps of one run's training episodes, from a probe's
+    per-episode count ``column`` (an episode counts in the window where it ends)."""
+    w = (episodes["step"] - 1) // window
+    out = episodes.assign(window=w).groupby("window")[column].sum().rename("novel").reset_index()
+    out["step"] = (out["window"] + 1) * window
+    return out[["step", "novel"]]
 
 
 def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
@@ -256,3 +278,14 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     stats_cols = ["diff", "ci_low", "ci_high", "p_welch"]
     versus[stats_cols] = versus[stats_cols].round(3)  # rounded for display only, after the lookups above
     return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, table, versus, "\n".join(lines))
+
+
+def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: bool = True, min_seeds: int = 5) -> dict[str, Any]:
+    """The plan's verdict on method b against a over paired seeds: the IQM difference with its
+    paired bootstrap interval, and "b better" / "b worse" only when the interval excludes zero,
+    else "inconclusive". ``provisional`` when fewer than ``min_seeds`` pairs stand behind it."""
+    d = iqm_difference(a, b, paired=True)
+    lo, hi = d["ci_low"], d["ci_high"]
+    better, worse = (lo > 0, hi < 0) if higher_is_better else (hi < 0, lo > 0)
+    verdict = "better" if better else "worse" if worse else "inconclusive"
+    return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}

@@ -1,5 +1,6 @@
 """The plan's statistics: IQM and a success that a momentary knock does not satisfy."""
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -61,3 +62,38 @@ def test_performance_profile_is_the_fraction_above_each_threshold():
     from eecl_lite.report import performance_profile
 
     assert performance_profile([1, 2, 3, 4], [0, 2.5, 5]).tolist() == [1.0, 0.5, 0.0]
+
+
+def test_area_under_the_curve_leaves_out_the_untrained_step_zero():
+    from eecl_lite.report import per_run
+
+    evals = pd.DataFrame({"method": "td3", "seed": 0, "step": [0, 100, 200], "return_mean": [50.0, 1.0, 3.0], "success_rate": 0.0})
+    row = per_run(evals, ["method"]).iloc[0]
+    assert row["auc"] == 2.0 and row["final"] == 3.0
+
+
+def test_steps_to_a_level_is_the_first_evaluation_reaching_it_or_censored():
+    from eecl_lite.report import steps_to
+
+    evals = pd.DataFrame({"step": [0, 10, 20, 30], "return_mean": [1.0, 120.0, 90.0, 260.0]})
+    assert steps_to(evals, 100) == 10 and steps_to(evals, 250) == 30
+    assert np.isnan(steps_to(evals, 500))
+
+
+def test_novel_states_are_counted_per_window_where_the_episode_ends():
+    from eecl_lite.report import novel_per_window
+
+    episodes = pd.DataFrame({"step": [500, 1000, 1500, 2000], "novel_raw_0.1": [5, 3, 2, 1]})
+    out = novel_per_window(episodes, "novel_raw_0.1", window=1000)
+    assert out["step"].tolist() == [1000, 2000] and out["novel"].tolist() == [8, 3]
+
+
+def test_paired_verdict_needs_the_interval_clear_of_zero_and_knows_which_way_is_better():
+    from eecl_lite.report import paired_verdict
+
+    a, b = [10.0, 20.0, 30.0, 40.0, 50.0], [20.0, 31.0, 39.0, 52.0, 60.0]
+    assert paired_verdict(a, b)["verdict"] == "better" and not paired_verdict(a, b)["provisional"]
+    assert paired_verdict(b, a)["verdict"] == "worse"
+    assert paired_verdict(b, a, higher_is_better=False)["verdict"] == "better"  # fewer steps to a level
+    mixed = paired_verdict([10.0, 20.0], [15.0, 12.0])
+    assert mixed["verdict"] == "inconclusive" and mixed["provisional"]
