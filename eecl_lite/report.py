@@ -21,7 +21,7 @@ import pandas as pd
 from scipy import stats
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "held_success", "steps_to", "novel_per_window", "paired_verdict", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -289,3 +289,17 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     better, worse = (lo > 0, hi < 0) if higher_is_better else (hi < 0, lo > 0)
     verdict = "better" if better else "worse" if worse else "inconclusive"
     return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
+
+
+def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
+    """The sentence a results page opens with: which profile it shows, and how many of its runs
+    have finished (to which budget)."""
+    from eecl_lite.store import is_done
+
+    done = sum(is_done(c, store) for c in configs)
+    budgets = ", ".join(f"{b:,}" for b in sorted({c.total_steps for c in configs}))
+    text = f"This page shows the **{profile}** profile: {done} of {len(configs)} runs finished (budget {budgets} steps)."
+    if not profile.startswith("study"):
+        text += (" The study at the scale where TD3 learns Lift is the chapter 'The study: where it stands'; this page "
+                 "moves to it once the study's runs have finished.")
+    return text
