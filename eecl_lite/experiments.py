@@ -89,6 +89,8 @@ STORES: dict[str, Path] = {"smoke": ROOT / "data" / "smoke", "quick": ROOT / "da
 SELECTIVE_EPS_STD = 2.4
 RAW_EPS_GRID = (0.1, 1.0, 1.7)
 PILOT_STEPS = 500_000
+#: After a failed gate the pilot runs continue together, this many steps at a time.
+PILOT_STRIDE = 100_000
 #: gamma_e with a third, one and six times the paper's half-life (ln 0.5 / ln 0.997 = 231 novel states).
 DECAY_GRID = tuple(round(0.5 ** (1 / (f * math.log(0.5) / math.log(0.997))), 6) for f in (1 / 3, 1, 6))
 RMAX_GRID = (0.25, 0.75, 2.25)
@@ -240,6 +242,8 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
        budget (the pilot to 500k last). If it fails, nothing is spent on the headline: the pilot
        continues to its full budget and the gate is taken again there; the headline must then be
        redefined at a budget where TD3 learns, which is a decision for the plan, not the sweep.
+       The pilot's runs move on together, ``PILOT_STRIDE`` steps at a time, so a sweep cut short
+       still leaves them paired.
     """
     from eecl_lite.sweep import is_paused, sweep
 
@@ -257,9 +261,11 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     if gate.verdict == "undecided":
         print("the gate cannot be taken (a pilot run failed or its logs are missing): nothing else is trained", flush=True)
         return 0
-    sweep(pilot, store, **kwargs)
-    if is_paused(store):
-        return 0
+    full = max(c.total_steps for c in pilot)
+    for step in [*range(milestone + PILOT_STRIDE, full, PILOT_STRIDE), full]:  # seeds move together, so a cut stays paired
+        sweep(pilot, store, until=step, **kwargs)
+        if is_paused(store):
+            return 0
     again = learning_gate(profile, store, max(c.total_steps for c in pilot))
     print(again.sentence().replace("**", ""), flush=True)
     print("the headline is not trained: the plan must define it at a budget where TD3 learns (book/plan.md)", flush=True)
