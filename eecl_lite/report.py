@@ -157,17 +157,20 @@ def verdict(result: dict[str, float], what: str, metric: str = "final return") -
     """A plain sentence for a ``compare`` result: a difference counts as detected only when the
     bootstrap interval excludes 0 *and* Welch's test gives p < 0.05."""
     d, lo, hi, p = result["diff"], result["ci_low"], result["ci_high"], result["p_welch"]
+    if not np.isnan(result.get("p_holm", np.nan)):  # a family of tests: the decision uses Holm's adjusted p
+        p = result["p_holm"]
     n = f"{result['n_b']:.0f} vs {result['n_a']:.0f} seeds"
+    pname = "Holm-adjusted Welch p" if "p_holm" in result else "Welch p"
     if np.isnan(lo):
         return f"{what}: {metric} differs by {d:+.3g}, but {n} are too few for an interval."
     ci = f"95% bootstrap CI [{lo:.3g}, {hi:.3g}]"
     if lo <= 0 <= hi:
-        return f"{what}: no detectable difference in {metric} ({d:+.3g}; {ci} contains 0; Welch p = {p:.2f}; {n})."
+        return f"{what}: no detectable difference in {metric} ({d:+.3g}; {ci} contains 0; {pname} = {p:.2f}; {n})."
     if not p < 0.05:  # a percentile bootstrap over 3 seeds is too optimistic to stand alone
-        return (f"{what}: no detectable difference in {metric} ({d:+.3g}; {ci} excludes 0, but Welch p = {p:.2f}; "
+        return (f"{what}: no detectable difference in {metric} ({d:+.3g}; {ci} excludes 0, but {pname} = {p:.2f}; "
                 f"{n}: with so few seeds the bootstrap interval is too narrow to trust on its own).")  # fmt: skip
     direction = "higher" if d > 0 else "lower"
-    return (f"{what}: {metric} is {direction} by {abs(d):.3g} ({ci}; Welch p = {p:.2f}; {n}). "
+    return (f"{what}: {metric} is {direction} by {abs(d):.3g} ({ci}; {pname} = {p:.2f}; {n}). "
             "With this few seeds, treat it as a lead to test with more seeds, not a settled result.")  # fmt: skip
 
 
@@ -268,14 +271,23 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     versus = pd.DataFrame(rows)
     paper_value = getattr(EECLConfig(), knob)
     values = sorted(runs[knob].unique())
-    lines = []
-    for value in values:
-        res = versus[(versus[knob] == value) & (versus["metric"] == "final")].iloc[0].to_dict()
-        lines.append("- " + verdict(res, f"{knob} = {value:g} vs TD3"))
     lo_v, hi_v = values[0], values[-1]
     spread = compare(runs.loc[runs[knob] == lo_v, "final"].to_numpy(), runs.loc[runs[knob] == hi_v, "final"].to_numpy())
-    lines.append("- " + verdict(spread, f"{knob} = {hi_v:g} vs {knob} = {lo_v:g} (the ends of the grid)"))
-    stats_cols = ["diff", "ci_low", "ci_high", "p_welch"]
+    # The page's verdicts are one family (each value against TD3, and the grid's ends): Holm-corrected together.
+    family = [versus[(versus[knob] == v) & (versus["metric"] == "final")].iloc[0].to_dict() for v in values] + [spread]
+    pvals = np.array([r["p_welch"] for r in family], dtype=float)
+    adjusted = np.full_like(pvals, np.nan)
+    ok = ~np.isnan(pvals)
+    if ok.any():
+        adjusted[ok] = holm(pvals[ok])
+    for r, q in zip(family, adjusted):
+        r["p_holm"] = float(q)
+    versus["p_holm"] = np.nan
+    for v, r in zip(values, family):
+        versus.loc[(versus[knob] == v) & (versus["metric"] == "final"), "p_holm"] = r["p_holm"]
+    lines = ["- " + verdict(r, f"{knob} = {v:g} vs TD3") for v, r in zip(values, family)]
+    lines.append("- " + verdict(family[-1], f"{knob} = {hi_v:g} vs {knob} = {lo_v:g} (the ends of the grid)"))
+    stats_cols = ["diff", "ci_low", "ci_high", "p_welch", "p_holm"]
     versus[stats_cols] = versus[stats_cols].round(3)  # rounded for display only, after the lookups above
     return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, table, versus, "\n".join(lines))
 

@@ -97,3 +97,12 @@ def test_paired_verdict_needs_the_interval_clear_of_zero_and_knows_which_way_is_
     assert paired_verdict(b, a, higher_is_better=False)["verdict"] == "better"  # fewer steps to a level
     mixed = paired_verdict([10.0, 20.0], [15.0, 12.0])
     assert mixed["verdict"] == "inconclusive" and mixed["provisional"]
+
+
+def test_a_verdict_in_a_family_of_tests_decides_on_holms_adjusted_p():
+    from eecl_lite.report import verdict
+
+    result = {"diff": 5.0, "ci_low": 1.0, "ci_high": 9.0, "p_welch": 0.02, "n_a": 3, "n_b": 3}
+    assert "higher by 5" in verdict(result, "x")
+    adjusted = verdict({**result, "p_holm": 0.08}, "x")
+    assert "no detectable difference" in adjusted and "Holm-adjusted Welch p = 0.08" in adjusted
