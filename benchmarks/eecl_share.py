@@ -3,8 +3,9 @@
 Each seed trains TD3+EECL twice in a fresh process, for the 1000-step warm-up and for the
 warm-up plus ``--steps`` steps. The difference of their phase timers is the training phase alone.
 EECL's time (the novelty test and the memory insert) and the rest of the step are timed in the
-same steps, so they see the same machine at the same moment: the share needs no second run to
-compare against. The interval is a percentile bootstrap over seeds. Writes
+same steps, so they see the same machine at the same moment: the share needs no run without
+EECL to compare against. The step's time is the sum of its timed phases (acting, EECL, the
+environment, replay sampling, the update). The interval is a percentile bootstrap over seeds. Writes
 results/eecl_share.csv (one row per seed) and eecl_share.json.
 
     python benchmarks/eecl_share.py [--seeds 5] [--steps 2000]

@@ -251,19 +251,21 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     pilot = [c for g, c in runs if g == "pilot"]
     milestone = _profile(profile).milestone
     sweep(pilot, store, until=milestone, **kwargs)
+    later = {**kwargs, "retry_failed": False, "clear_pause": False}  # once, in the first call
     if is_paused(store):
         return 0
-    _keep_milestone_policies(pilot, store, milestone, kwargs.get("checkpoint_root"))
+    if not _keep_milestone_policies(pilot, store, milestone, kwargs.get("checkpoint_root")):
+        return 1
     gate = learning_gate(profile, store, milestone)
     print(gate.sentence().replace("**", ""), flush=True)
     if gate.verdict == "passed":
-        return sweep(all_runs(profile), store, milestone=milestone, **kwargs)
+        return sweep(all_runs(profile), store, milestone=milestone, **later)
     if gate.verdict == "undecided":
         print("the gate cannot be taken (a pilot run failed or its logs are missing): nothing else is trained", flush=True)
         return 0
     full = max(c.total_steps for c in pilot)
     for step in [*range(milestone + PILOT_STRIDE, full, PILOT_STRIDE), full]:  # seeds move together, so a cut stays paired
-        sweep(pilot, store, until=step, **kwargs)
+        sweep(pilot, store, until=step, **later)
         if is_paused(store):
             return 0
     again = learning_gate(profile, store, max(c.total_steps for c in pilot))
@@ -272,9 +274,10 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     return 0
 
 
-def _keep_milestone_policies(runs: list[RunConfig], store: str | os.PathLike[str], step: int, checkpoint_root: Any) -> None:
+def _keep_milestone_policies(runs: list[RunConfig], store: str | os.PathLike[str], step: int, checkpoint_root: Any) -> bool:
     """Save each run's policy at the milestone (``policy-<step>.npz``) before training moves on
-    and the checkpoint there is dropped: the headline's final policies, for the videos."""
+    and the checkpoint there is dropped: the headline's final policies, for the videos. False
+    (and why) if one cannot be saved: training on would lose it for good."""
     from eecl_lite.store import run_dir
     from eecl_lite.video import policy_file, save_checkpoint_policy
 
@@ -283,8 +286,10 @@ def _keep_milestone_policies(runs: list[RunConfig], store: str | os.PathLike[str
             continue
         try:
             print(f"{c.run_id()}: policy at step {step:,} saved to {save_checkpoint_policy(run_dir(c, store), step, checkpoint_root).name}", flush=True)
-        except FileNotFoundError as err:  # the run stopped past the step (an episode end after it)
-            print(f"{c.run_id()}: {err}", flush=True)
+        except FileNotFoundError as err:
+            print(f"{c.run_id()}: {err}; the sweep stops here so that the policy is not lost", flush=True)
+            return False
+    return True
 
 
 def all_runs(profile: str) -> list[RunConfig]:

@@ -111,7 +111,9 @@ def _lean_substeps(raw: Any) -> Any | None:
     read once instead of twice, the base site's Jacobian once instead of twice, and the
     gripper's command, a function of its goal alone, is written as the action substep wrote it.
     """
+    from robosuite.controllers.composite.composite_controller import CompositeController
     from robosuite.controllers.parts.arm.osc import OperationalSpaceController
+    from robosuite.robots.fixed_base_robot import FixedBaseRobot
     from robosuite.controllers.parts.gripper.simple_grip import SimpleGripController
     from robosuite.utils.control_utils import nullspace_torques, opspace_matrices, orientation_error
 
@@ -124,7 +126,9 @@ def _lean_substeps(raw: Any) -> Any | None:
     if len(robot.arms) != 1 or list(parts) != [arm_name, grip_name] or not all(robot._enabled_parts.get(p, False) for p in parts):
         return None
     arm, grip = parts[arm_name], parts[grip_name]
-    if not (type(arm) is OperationalSpaceController and type(grip) is SimpleGripController):
+    if not (type(arm) is OperationalSpaceController and type(grip) is SimpleGripController and type(composite) is CompositeController):
+        return None
+    if type(robot).control is not FixedBaseRobot.control:
         return None
     if (arm.interpolator_pos, arm.interpolator_ori, grip.interpolator) != (None, None, None) or arm.input_ref_frame != "base":
         return None
@@ -155,8 +159,12 @@ def _lean_substeps(raw: Any) -> Any | None:
     original = functools.partial(type(raw)._pre_action, raw)  # the class's, not a previous acceleration's
     grip_ctrl: list[np.ndarray] = []  # the action substep's gripper command, reused by the rest
 
+    applied = composite._applied_action_dict
+
     def pre_action(action: np.ndarray, policy_step: bool = False) -> None:
-        if policy_step or not grip_ctrl:
+        # robosuite's own code for the action substep, and whenever the objects this function
+        # holds are no longer the env's (a reset that did not re-accelerate, a rebuilt model)
+        if policy_step or not grip_ctrl or raw.sim is not sim or robot.composite_controller is not composite or parts.get(arm_name) is not arm:
             original(action, policy_step)
             grip_ctrl[:] = [ctrl[grip_act].copy()]
             return
@@ -196,6 +204,8 @@ def _lean_substeps(raw: Any) -> Any | None:
         # the gripper's update(); its command does not change within a control step
         grip.joint_pos = qpos[grip_q].copy()
         grip.joint_vel = qvel[grip_v].copy()
+        applied.clear()  # what the composite controller's run_controller returns, as robosuite leaves it
+        applied[arm_name], applied[grip_name] = torques, grip.vels
         ctrl[arm_act] = _clip(torques, arm_low, arm_high)  # np.clip's own kernel, without its wrappers
         ctrl[grip_act] = grip_ctrl[0]
 
@@ -224,10 +234,12 @@ def _lean_observables(raw: Any) -> Any | None:
         return None
     original = functools.partial(type(raw)._update_observables, raw)
     dt, period = raw.model_timestep, first._sampling_timestep
+    sim, table, count = raw.sim, raw._observables, len(raw._observables)
 
     def update_observables(force: bool = False) -> None:
         elapsed = first._time_since_last_sample + dt  # what each observable's update adds
-        if force or (not first._sampled and period - 0.0 >= elapsed) or elapsed >= period:
+        stale = raw.sim is not sim or raw._observables is not table or len(table) != count or first._sampling_timestep != period
+        if force or stale or (not first._sampled and period - 0.0 >= elapsed) or elapsed >= period:
             original(force=force)
             return
         for o in observables:

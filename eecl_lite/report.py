@@ -157,10 +157,11 @@ def verdict(result: dict[str, float], what: str, metric: str = "final return") -
     """A plain sentence for a ``compare`` result: a difference counts as detected only when the
     bootstrap interval excludes 0 *and* Welch's test gives p < 0.05."""
     d, lo, hi, p = result["diff"], result["ci_low"], result["ci_high"], result["p_welch"]
-    if not np.isnan(result.get("p_holm", np.nan)):  # a family of tests: the decision uses Holm's adjusted p
+    adjusted = not np.isnan(result.get("p_holm", np.nan))
+    if adjusted:  # a family of tests: the decision uses Holm's adjusted p
         p = result["p_holm"]
     n = f"{result['n_b']:.0f} vs {result['n_a']:.0f} seeds"
-    pname = "Holm-adjusted Welch p" if "p_holm" in result else "Welch p"
+    pname = "Holm-adjusted Welch p" if adjusted else "Welch p"
     if np.isnan(lo):
         return f"{what}: {metric} differs by {d:+.3g}, but {n} are too few for an interval."
     ci = f"95% bootstrap CI [{lo:.3g}, {hi:.3g}]"
@@ -296,6 +297,9 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     """The plan's verdict on method b against a over paired seeds: the IQM difference with its
     paired bootstrap interval, and "b better" / "b worse" only when the interval excludes zero,
     else "inconclusive". ``provisional`` when fewer than ``min_seeds`` pairs stand behind it."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)  # a pair with a missing value says nothing
+    a, b = a[keep], b[keep]
     d = iqm_difference(a, b, paired=True)
     lo, hi = d["ci_low"], d["ci_high"]
     better, worse = (lo > 0, hi < 0) if higher_is_better else (hi < 0, lo > 0)

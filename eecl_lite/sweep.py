@@ -33,15 +33,22 @@ def sweep(
     executor: str = "local",
     address: str | None = None,
     until: int | None = None,
+    clear_pause: bool = True,
 ) -> int:
     """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets (or only to
     step ``until``, where a run stops with a checkpoint). Exit status 0.
+
+    Starting a sweep ends a pause (``clear_pause``); a sweep made of several calls clears it only
+    in its first, so a pause asked for between two calls is kept.
 
     ``executor`` is "local" (``store.ensure``: one process per run, ``workers`` at a time) or
     "ray" (``ray_executor.ensure_ray``: one Ray task per run, locally or on the cluster at ``address``).
     """
     pause_file = Path(store) / rf.PAUSE_FILE
-    pause_file.unlink(missing_ok=True)  # starting the sweep is how a pause ends
+    if clear_pause:
+        pause_file.unlink(missing_ok=True)  # starting the sweep is how a pause ends
+    elif pause_file.exists():
+        return 0
     if retry_failed:
         for c in runs:
             if is_failed(c, store):

@@ -355,8 +355,9 @@ class _Run:
             "sittings": self.sittings,
         }  # fmt: skip
         self._write_logs()
-        rf.write_json(self.run_dir / rf.PROGRESS, {"step": self.t, "wall_s": self.wall, "time_s": self.timers, "sittings": self.sittings})
         checkpoints.save(state, self.ckpt_dir, self.t)
+        # after the checkpoint: the cost it states is never ahead of a state that can resume
+        rf.write_json(self.run_dir / rf.PROGRESS, {"step": self.t, "wall_s": self.wall, "time_s": self.timers, "sittings": self.sittings})
         self.last_checkpoint = self.t
 
     def _load(self, state: dict[str, Any], path: Path | None) -> None:

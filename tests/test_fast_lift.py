@@ -43,7 +43,7 @@ def exact_state(env):
 def rollouts(backend, observation_set, policy, episodes, horizon, seed=0):
     env = make_env("Lift", horizon=horizon, seed=seed, observation_set=observation_set, env_backend=backend)
     if backend == "fast":  # the flattened substeps must really be in use, or the comparison is vacuous
-        assert "substeps without a new action flattened" in env.unwrapped.accelerated
+        assert {"substeps without a new action flattened", "observable timers advanced without sampling"} <= set(env.unwrapped.accelerated)
     act = scripted(observation_layout(env)) if policy == "scripted" else None
     rng = np.random.default_rng(seed)
     out = []
@@ -86,6 +86,21 @@ def test_acceleration_survives_resets_without_stacking():
     raw = env.unwrapped.robosuite_env
     assert raw._pre_action.__wrapped__.func is type(raw)._pre_action
     assert raw._update_observables.__wrapped__.func is type(raw)._update_observables
+
+
+def test_a_controller_set_up_it_does_not_reproduce_keeps_robosuites_substeps():
+    """The flat substeps reproduce one set-up (OSC in the base frame, uncoupled, no interpolator);
+    anything else is left to robosuite's own code rather than approximated."""
+    from eecl_lite.fast_lift import _lean_substeps
+
+    env = make_env("Lift", horizon=20, seed=0, observation_set="robosuite-1.4.0")
+    raw = env.unwrapped.robosuite_env
+    arm = raw.robots[0].composite_controller.part_controllers["right"]
+    assert _lean_substeps(raw) is not None
+    arm.uncoupling = False
+    assert _lean_substeps(raw) is None
+    arm.uncoupling, arm.input_ref_frame = True, "world"
+    assert _lean_substeps(raw) is None
 
 
 def test_scripted_policy_makes_contact_and_lifts_the_cube():

@@ -39,7 +39,7 @@ def test_checkpoint_policy_replays_the_logged_evaluation_episode_exactly(tmp_pat
     folder = train(config, tmp_path / "runs", stop_at=200, checkpoint_root=ckpts)
     path = save_checkpoint_policy(folder, 200, ckpts)
     assert path.name == "policy-200.npz"
-    logged = pd.read_csv(folder / "eval_episodes.csv").query("step == 200").set_index("episode")["return"]
+    logged = pd.read_csv(folder / "eval_episodes.csv", float_precision="round_trip").query("step == 200").set_index("episode")["return"]
     threads = torch.get_num_threads()
     torch.set_num_threads(2)
     try:
