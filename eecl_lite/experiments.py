@@ -274,6 +274,13 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     return 0
 
 
+def _next_pilot_step(profile: str, store: str | os.PathLike[str]) -> int:
+    """After a failed gate: the step the pilot's runs are being brought to together."""
+    pilot = [c for g, c in study_runs(profile) if g == "pilot"]
+    lowest, full = min(progress(c, store) for c in pilot), max(c.total_steps for c in pilot)
+    return min(full, (lowest // PILOT_STRIDE + 1) * PILOT_STRIDE)
+
+
 def _keep_milestone_policies(runs: list[RunConfig], store: str | os.PathLike[str], step: int, checkpoint_root: Any) -> bool:
     """Save each run's policy at the milestone (``policy-<step>.npz``) before training moves on
     and the checkpoint there is dropped: the headline's final policies, for the videos. False
@@ -325,9 +332,12 @@ def main(argv: list[str] | None = None) -> int:
         return pause(store)
     milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
     if args.status or args.list:
+        gate = learning_gate(args.profile, store) if args.profile.startswith("study") else None
+        if gate is not None and gate.verdict == "failed" and args.milestone is None:
+            milestone = _next_pilot_step(args.profile, store)  # the stride the sweep is training towards
         print_status(runs, store, args.checkpoint_dir, milestone)
-        if args.profile.startswith("study"):
-            print(learning_gate(args.profile, store).sentence().replace("**", ""))
+        if gate is not None:
+            print(gate.sentence().replace("**", ""))
         return 0
     options = {"workers": args.workers, "checkpoint_root": args.checkpoint_dir, "retry_failed": args.retry_failed,
                "executor": args.executor, "address": args.address}  # fmt: skip
