@@ -74,13 +74,16 @@ def load_policy(run_dir: Path, step: int | None = None) -> tuple[Actor, RunConfi
     if step is None and exact.exists():
         source, state = exact, torch.load(exact, weights_only=True)
     elif fp16.exists():  # float16 (final) or float32 (checkpoint) weights
-        source, state = fp16, {k: torch.as_tensor(v.astype(np.float32)) for k, v in np.load(fp16).items()}
+        with np.load(fp16) as arrays:
+            source, state = fp16, {k: torch.as_tensor(arrays[k].astype(np.float32)) for k in arrays.files}
     else:
         hint = "save_checkpoint_policy writes it" if step is not None else "the run has not finished"
         raise FileNotFoundError(f"{run_dir.name}: no {fp16.name} ({hint})")
-    env = make_env(config.env, horizon=config.horizon, seed=config.seed, observation_set=config.observation_set) if config.env == "Lift" else make_env(config.env)
-    actor = Actor(env.observation_space.shape[0], env.action_space.shape[0], config.td3.hidden_sizes, env.action_space.low, env.action_space.high)
-    env.close()
+    # The sizes and bounds are in the weights themselves (first and last layer, the tanh's scale
+    # and bias), so no environment is built to read them.
+    weights = [k for k in state if k.startswith("net.") and k.endswith(".weight")]
+    scale, bias = state["scale"].numpy(), state["bias"].numpy()
+    actor = Actor(state[weights[0]].shape[1], state[weights[-1]].shape[0], config.td3.hidden_sizes, bias - scale, bias + scale)
     actor.load_state_dict(state)
     return actor.eval(), config, source.name
 
