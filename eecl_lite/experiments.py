@@ -194,6 +194,40 @@ def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
     return runs
 
 
+def long_study_runs(profile: str = "study", second_gate_passed: bool = True) -> list[tuple[str, RunConfig]]:
+    """The study as the plan's amendment 1 redefines it after the gate failed at the milestone
+    (book/plan.md): the headline at the pilot's budget, so the pilot's runs are its seeds 0-1.
+
+    1. ``pilot``: as in ``study_runs``.
+    2. ``primary``: td3 and eecl, the other seeds, seed by seed, at the pilot's budget (trained
+       whatever the second gate says).
+    3. Only if ``second_gate_passed``: ``headline``, the rest of it at the pilot's budget
+       (decay-only and standardised EECL seeds 0-4, eecl-authors-code seeds 0-2), then the
+       ``ablation`` group of ``study_runs`` unchanged.
+    Runs the two definitions share keep their ids: the pilot and the ablations are the same configs.
+    """
+    first = study_runs(profile)
+    pilot = [(g, c) for g, c in first if g == "pilot"]
+    full = max(c.total_steps for _, c in pilot)
+    long = lambda group, c: (group, c.replace(total_steps=full))  # noqa: E731
+    primary = lambda c: c.method == "td3" or (c.method == "eecl" and not c.eecl.standardize)  # noqa: E731
+    runs = pilot + [long("primary", c) for g, c in first if g == "headline" and primary(c)]
+    if second_gate_passed:
+        runs += [long("headline", c) for g, c in first if g == "headline" and not primary(c)]
+        runs += [(g, c) for g, c in first if g == "ablation"]
+    return runs
+
+
+def current_study_runs(profile: str, store: str | os.PathLike[str]) -> list[tuple[str, RunConfig]]:
+    """The study's runs as the plan defines them now, given the gates the store's logs decide:
+    ``study_runs`` unless the gate failed at the milestone, else ``long_study_runs`` (with every
+    run the second gate could release while it is undecided)."""
+    if learning_gate(profile, store).verdict != "failed":
+        return study_runs(profile)
+    full = max(c.total_steps for g, c in study_runs(profile) if g == "pilot")
+    return long_study_runs(profile, learning_gate(profile, store, full).verdict != "failed")
+
+
 #: The plan's learning gate (book/plan.md): both TD3 pilot seeds score at least this much.
 GATE_RETURN = 100.0
 
@@ -240,10 +274,11 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     1. The pilot to the milestone.
     2. The gate there. If it passes: every other run to the milestone, then everything to its
        budget (the pilot to 500k last). If it fails, nothing is spent on the headline: the pilot
-       continues to its full budget and the gate is taken again there; the headline must then be
-       redefined at a budget where TD3 learns, which is a decision for the plan, not the sweep.
+       continues to its full budget and the gate is taken again there.
        The pilot's runs move on together, ``PILOT_STRIDE`` steps at a time, so a sweep cut short
        still leaves them paired.
+    3. After the gate at the pilot's budget: the runs of the plan's amendment 1
+       (``long_study_runs``), brought to the milestone together before any goes further.
     """
     from eecl_lite.sweep import is_paused, sweep
 
@@ -268,10 +303,15 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
         sweep(pilot, store, until=step, **later)
         if is_paused(store):
             return 0
-    again = learning_gate(profile, store, max(c.total_steps for c in pilot))
+    again = learning_gate(profile, store, full)
     print(again.sentence().replace("**", ""), flush=True)
-    print("the headline is not trained: the plan must define it at a budget where TD3 learns (book/plan.md)", flush=True)
-    return 0
+    if again.verdict == "undecided":
+        print("the second gate cannot be taken (a pilot run failed or its logs are missing): nothing else is trained", flush=True)
+        return 0
+    rest = [c for g, c in long_study_runs(profile, again.verdict == "passed") if g != "pilot"]
+    print(f"plan amendment 1 (book/plan.md): {len(rest)} more runs, the headline at {full:,} steps"
+          + ("" if again.verdict == "passed" else " (the primary comparison only: the gate failed again)"), flush=True)  # fmt: skip
+    return sweep(rest, store, milestone=milestone, **later)
 
 
 def _next_pilot_step(profile: str, store: str | os.PathLike[str]) -> int:
@@ -335,6 +375,8 @@ def main(argv: list[str] | None = None) -> int:
         gate = learning_gate(args.profile, store) if args.profile.startswith("study") else None
         if gate is not None and gate.verdict == "failed" and args.milestone is None:
             milestone = _next_pilot_step(args.profile, store)  # the stride the sweep is training towards
+        if gate is not None:
+            runs = list({c.run_id(): c for _, c in current_study_runs(args.profile, store)}.values())
         print_status(runs, store, args.checkpoint_dir, milestone)
         if gate is not None:
             print(gate.sentence().replace("**", ""))

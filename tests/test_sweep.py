@@ -91,6 +91,32 @@ def test_a_failed_gate_spends_nothing_on_the_headline(tmp_path):
             assert progress(c, store) == 0
 
 
+@pytest.mark.parametrize("second", ["passed", "failed"])
+def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, second):
+    """Gate failed at 200k: the pilot alone, 100k at a time, to 500k; then td3/eecl seeds 2-4 at
+    500k whatever the second gate says, and the rest of the study only if it passes."""
+    from eecl_lite import experiments, sweep as sweep_module
+
+    calls = []
+    monkeypatch.setattr(sweep_module, "sweep", lambda runs, store, until=None, milestone=None, **k: calls.append((runs, until, milestone)) or 0)
+    monkeypatch.setattr(sweep_module, "is_paused", lambda store: False)
+    monkeypatch.setattr(experiments, "_keep_milestone_policies", lambda *a: True)
+    monkeypatch.setattr(experiments, "learning_gate", lambda profile, store, step=None: experiments.Gate(step or 200_000, "failed" if (step or 200_000) == 200_000 else second, {}))
+    assert experiments.study_sweep("study", "unused") == 0
+    pilot = {c.run_id() for g, c in experiments.study_runs() if g == "pilot"}
+    assert [u for _, u, _ in calls[:-1]] == [200_000, 300_000, 400_000, 500_000] and all({c.run_id() for c in r} == pilot for r, _, _ in calls[:-1])
+    rest, until, milestone = calls[-1]
+    assert until is None and milestone == 200_000 and all(c.total_steps == 500_000 or c.total_steps == 100_000 for c in rest)
+    primary = [(c.method, c.seed) for c in rest if c.total_steps == 500_000 and c.method in ("td3", "eecl") and not c.eecl.standardize]
+    assert primary == [(m, s) for s in (2, 3, 4) for m in ("td3", "eecl")] and [(c.method, c.seed) for c in rest[:6]] == primary
+    if second == "failed":
+        assert len(rest) == 6
+    else:
+        ablations = [c for g, c in experiments.study_runs() if g == "ablation"]
+        assert len(rest) == 6 + 13 + len(ablations) and [c.run_id() for c in rest[-len(ablations):]] == [c.run_id() for c in ablations]
+    assert {c.run_id() for c in rest}.isdisjoint(pilot)
+
+
 def test_workers_below_one_are_refused():
     out = subprocess.run([sys.executable, "-m", "eecl_lite.experiments", "smoke", "--workers", "0"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "--workers must be >= 1" in out.stderr and "Traceback" not in out.stderr
