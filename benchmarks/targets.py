@@ -44,7 +44,12 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
         td3 = tp[(tp["impl"] == "eecl_lite") & (tp["method"] == "td3")].iloc[0]
         r = td3["train_steps_per_s"] / sb3["train_steps_per_s"]
         rows.append(("Lift training step, TD3, default (bit-identical) path: ≥ 2× SB3's TD3 on robosuite's own step", f"{r:.2f}×", bool(r >= 2)))
-        rows.append(("the same with opt-in arithmetic paths: ≥ 3×, with equivalence curves", "no opt-in path offered", False))
+        opt_in = tp[tp["impl"] == "eecl_lite, bf16-autocast"]
+        if len(opt_in):
+            r3 = opt_in["train_steps_per_s"].iloc[0] / sb3["train_steps_per_s"]
+            rows.append(("the same with opt-in arithmetic paths: ≥ 3×, with equivalence curves", f"{r3:.2f}× (bf16-autocast)", bool(r3 >= 3)))
+        else:
+            rows.append(("the same with opt-in arithmetic paths: ≥ 3×, with equivalence curves", "not measured", None))
         rows.append(("the same against SB3 on the fast step (isolates the learner)",
                      f"{td3['train_steps_per_s'] / sb3_fast['train_steps_per_s']:.2f}×", None))
     share = _read(results, "eecl_share.json")

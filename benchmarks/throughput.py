@@ -1,4 +1,5 @@
-"""Training throughput on Panda Lift: eecl_lite's TD3 (and TD3+EECL) against Stable-Baselines3's TD3.
+"""Training throughput on Panda Lift: eecl_lite's TD3 (and TD3+EECL, and TD3 with the opt-in
+bf16-autocast arithmetic) against Stable-Baselines3's TD3.
 
 SB3 runs twice: on robosuite's own Lift step (``env_backend="robosuite"``, what a user would
 run instead; the headline ratio) and on eecl_lite's fast step, which gives the same numbers,
@@ -38,7 +39,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 HORIZON = 200
 
 
-def ours(method: str, total: int, seed: int = 0) -> dict:
+def ours(method: str, total: int, seed: int = 0, arithmetic: str = "exact") -> dict:
     """Wall seconds of ``total`` training steps (evaluation excluded) and the phase timers."""
     import torch
 
@@ -46,7 +47,7 @@ def ours(method: str, total: int, seed: int = 0) -> dict:
     from eecl_lite import RunConfig
     from eecl_lite.train import train
 
-    config = RunConfig(env="Lift", method=method, seed=seed, total_steps=total, eval_every=10**9, eval_episodes=1, horizon=HORIZON)
+    config = RunConfig(env="Lift", method=method, seed=seed, total_steps=total, eval_every=10**9, eval_episodes=1, horizon=HORIZON, arithmetic=arithmetic)
     with tempfile.TemporaryDirectory() as tmp:
         began = time.time()
         result = json.loads((train(config, tmp, progress=False) / "result.json").read_text())
@@ -127,7 +128,7 @@ def job(spec: tuple[str, str, int]) -> dict:
     elif impl.startswith("env alone"):
         out = env_only(total, impl.removeprefix("env alone, "))
     else:
-        out = ours(method, total)
+        out = ours(method, total, arithmetic=impl.removeprefix("eecl_lite").removeprefix(", ") or "exact")
     return {"impl": impl, "method": method, "total_steps": total, **out}
 
 
@@ -136,7 +137,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=1500, help="timed training steps after the 1000-step warm-up")
     args = parser.parse_args()
     warm, full = 1000, 1000 + args.steps
-    learners = (("eecl_lite", "td3"), ("eecl_lite", "eecl"), ("sb3", "td3"), ("sb3 on the fast env", "td3"))
+    learners = (("eecl_lite", "td3"), ("eecl_lite", "eecl"), ("eecl_lite, bf16-autocast", "td3"), ("sb3", "td3"), ("sb3 on the fast env", "td3"))
     specs = [(impl, method, n) for n in (warm, full) for impl, method in learners]
     specs += [(f"env alone, {backend}", "random actions", args.steps) for backend in ("robosuite", "fast")]
     rows = []
@@ -161,7 +162,7 @@ def main() -> None:
         per_step = lambda col: (g.loc[full, col] - g.loc[warm, col]) / args.steps  # noqa: B023,E731
         row = {"impl": impl, "method": method, "train_steps_per_s": 1 / per_step("train_s"), "env_ms_per_step": per_step("env_s") * 1e3}
         row["learner_ms_per_step"] = (per_step("train_s") - per_step("env_s")) * 1e3  # all but env.step (resets count here, alike for both)
-        if impl == "eecl_lite":
+        if impl.startswith("eecl_lite"):
             for phase in ("act", "sample", "update", "eecl"):
                 row[f"{phase}_ms_per_step"] = per_step(f"{phase}_s") * 1e3
         rates.append(row)
@@ -198,6 +199,9 @@ def main() -> None:
                   + (" (target 2x)" if sb3_impl == "sb3" and method == "td3" else "")
                   + f"; time per step outside env.step {sb3_row.learner_ms_per_step:.2f} / {r.learner_ms_per_step:.2f} ms "
                   f"= {sb3_row.learner_ms_per_step / r.learner_ms_per_step:.2f}x")  # fmt: skip
+        opt_in = rates.query("impl == 'eecl_lite, bf16-autocast'").iloc[0]
+        print(f"eecl_lite td3, opt-in bf16-autocast / {sb3_impl} TD3 training steps/s: {opt_in.train_steps_per_s / sb3_row.train_steps_per_s:.2f}x"
+              + (" (target 3x)" if sb3_impl == "sb3" else ""))  # fmt: skip
     print(f"two processes / one process: {scaling['ratio']:.2f}x; the machine itself: "
           + ", ".join(f"{k} {v:.2f}x" for k, v in scaling["machine"].items()))
 

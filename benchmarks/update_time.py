@@ -6,7 +6,8 @@ Rows of ``results/update_time.csv``:
 * ``update: ...`` -- an update with and without each of eecl_lite's two speed-ups: fused
   optimisers (against plain for-loop ones) and gradients of the actor loss for the actor only
   (against every parameter, as a plain ``loss.backward()`` computes them; the test suite checks
-  that both give the same parameters bit for bit). Each variant is timed in three interleaved
+  that both give the same parameters bit for bit), and eecl_lite's with the opt-in bf16-autocast
+  arithmetic (other rounding; its learning curves are in ``arithmetic_curves.py``). Each variant is timed in three interleaved
   rounds and the median kept, as the machine's speed drifts. GFLOP/s counts the useful products
   only, so the "every parameter" rows, which do ~5% more, are not credited for it.
 * ``matrix products alone`` -- the update's matrix products back to back, without autograd,
@@ -31,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from eecl_lite import TD3, ReplayBuffer
+from eecl_lite import TD3, ReplayBuffer, TD3Config
 
 RESULTS = Path(__file__).resolve().parent / "results"
 B, S, A = 128, 60, 7
@@ -79,9 +80,9 @@ def plain_update(agent: TD3, batch) -> None:
         agent.soft_update()
 
 
-def time_updates(optimisers: str, actor_grads: str, updates: int) -> float:
+def time_updates(optimisers: str, actor_grads: str, updates: int, arithmetic: str = "exact") -> float:
     torch.manual_seed(0)
-    agent = TD3(S, -np.ones(A), np.ones(A))
+    agent = TD3(S, -np.ones(A), np.ones(A), TD3Config(arithmetic=arithmetic))
     if optimisers == "for-loop":  # eecl_lite's default is fused=True
         agent.actor_optimizer = torch.optim.Adam(agent.actor.parameters(), lr=1e-3, foreach=False)
         agent.critic_optimizer = torch.optim.AdamW(agent.critic.parameters(), lr=1e-3, weight_decay=0.005, foreach=False)
@@ -139,11 +140,12 @@ def main() -> None:
         "update: for-loop optimisers, actor-loss gradients for the actor only": ("for-loop", "actor only"),
         "update: fused optimisers, actor-loss gradients for every parameter": ("fused", "all"),
         "update: fused optimisers, actor-loss gradients for the actor only (eecl_lite)": ("fused", "actor only"),
+        "update: as eecl_lite's, with the opt-in bf16-autocast arithmetic": ("fused", "actor only", "bf16-autocast"),
     }
     times: dict[str, list[float]] = {label: [] for label in variants}
     for _ in range(3):
-        for label, (optimisers, actor_grads) in variants.items():
-            times[label].append(time_updates(optimisers, actor_grads, args.updates))
+        for label, variant in variants.items():
+            times[label].append(time_updates(*variant[:2], args.updates, *variant[2:]))
     rows = []
     for label, ts in times.items():
         t = float(np.median(ts))
@@ -154,8 +156,10 @@ def main() -> None:
     rows.append({"what": "1024^3 sgemm (one core's practical peak)", "ms": float("nan"), "gflop_per_s": peak})
     for row in rows:
         print(f"{row['what']:78s} {row['ms']:6.2f} ms  {row['gflop_per_s']:6.1f} GFLOP/s")
-    ours, products = rows[3]["ms"], rows[4]["ms"]
-    print(f"eecl_lite's update: {rows[3]['gflop_per_s']:.1f} GFLOP/s = {rows[3]['gflop_per_s'] / peak:.0%} of the "
+    by_what = {row["what"]: row for row in rows}
+    mine = by_what["update: fused optimisers, actor-loss gradients for the actor only (eecl_lite)"]
+    ours, products = mine["ms"], by_what["matrix products alone"]["ms"]
+    print(f"eecl_lite's update: {mine['gflop_per_s']:.1f} GFLOP/s = {mine['gflop_per_s'] / peak:.0%} of the "
           f"{peak:.0f} GFLOP/s peak; the products alone take {products / ours:.0%} of its time, "
           f"the rest ({ours - products:.1f} ms) is autograd, optimisers and element-wise work")  # fmt: skip
     import pandas as pd

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from eecl_lite.config import ENV_BACKENDS, METHODS, OBSERVATION_SETS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
+from eecl_lite.config import ARITHMETICS, ENV_BACKENDS, METHODS, OBSERVATION_SETS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
 from eecl_lite.run_folder import EXIT_FAILED, EXIT_IO, EXIT_LOCKED, EXIT_NO_MEMORY, EXIT_PAUSED, RunLocked
 
 __all__ = ["main", "build_parser", "config_from_args", "config_to_argv", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED"]
@@ -52,6 +52,8 @@ def _add_fields(group: argparse._ArgumentGroup, cls: type, skip: tuple[str, ...]
                 kwargs["choices"] = OBSERVATION_SETS
             if f.name == "env_backend":
                 kwargs["choices"] = ENV_BACKENDS
+            if f.name == "arithmetic":
+                kwargs["choices"] = ARITHMETICS
             group.add_argument(flag, **kwargs)
 
 

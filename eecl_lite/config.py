@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS"]
+__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS", "ARITHMETICS"]
 
 #: Methods of joining a bonus to TD3; see ``eecl_lite.train``.
 METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
@@ -27,6 +27,11 @@ METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
 OBSERVATION_SETS = ("robosuite-1.5.2", "robosuite-1.4.0")
 #: How a Lift step is computed; both give the same numbers bit for bit (``eecl_lite.fast_lift``).
 ENV_BACKENDS = ("fast", "robosuite")
+#: How a TD3 update does its arithmetic: "exact" (float32, the default; every committed run) or
+#: "bf16-autocast" (opt-in: forward and backward passes of the update in bfloat16 under
+#: torch.autocast, weights and optimiser state in float32; changes the rounding, so it is part of a
+#: run's identity). Acting and evaluation stay in float32 either way.
+ARITHMETICS = ("exact", "bf16-autocast")
 
 
 class ConfigError(ValueError):
@@ -63,6 +68,8 @@ class TD3Config:
     """Initial steps with uniformly random actions and no updates."""
     expl_noise: float = 0.1
     """Std of the Gaussian exploration noise, as a fraction of the action half-range."""
+    arithmetic: str = "exact"
+    """The update's arithmetic: exact (float32) or bf16-autocast (opt-in, faster, other rounding; see ARITHMETICS)."""
 
     def __post_init__(self) -> None:
         sizes = self.hidden_sizes
@@ -79,6 +86,7 @@ class TD3Config:
         _require(self, "start_steps", self.start_steps >= 0, ">= 0")
         for name in ("policy_noise", "noise_clip", "expl_noise"):
             _require(self, name, getattr(self, name) >= 0, ">= 0")
+        _require(self, "arithmetic", self.arithmetic in ARITHMETICS, f"one of {', '.join(ARITHMETICS)}")
 
 
 @dataclass(frozen=True)
@@ -315,6 +323,7 @@ ADDED_FIELDS: dict[str, Any] = {
     "probe_thresholds_std": (),
     "torch_threads": 1,  # the committed runs all trained with one torch thread
     "standardize": False,
+    "arithmetic": "exact",
 }
 
 

@@ -18,7 +18,9 @@ gamma                       ``discount``          discount factor
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import functools
 from typing import Any
 
 import numpy as np
@@ -109,6 +111,10 @@ class TD3:
         self._soft_pairs = [(list(target.parameters()), list(net.parameters())) for net, target in ((self.critic, self.critic_target), (self.actor, self.actor_target))]
         self._half_range = torch.as_tensor((high - low) / 2)
         self._low, self._high = torch.as_tensor(low), torch.as_tensor(high)
+        # The opt-in arithmetic: the update's passes in bfloat16 (this CPU's AMX units), the weights
+        # and Adam's moments in float32. The exact path enters no autocast context at all.
+        bf16 = cfg.arithmetic == "bf16-autocast"
+        self._arithmetic = functools.partial(torch.autocast, "cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext
 
     # -- acting -------------------------------------------------------------------------
     @torch.no_grad()
@@ -149,8 +155,9 @@ class TD3:
         """
         self.total_it += 1
         # Compute the target Q value and update both critics
-        target_q = self.target_q(batch)
-        loss_q = self.critic_loss(batch, target_q)
+        with self._arithmetic():
+            target_q = self.target_q(batch)
+            loss_q = self.critic_loss(batch, target_q)
         self.critic_optimizer.zero_grad(set_to_none=True)
         loss_q.backward()
         self.critic_optimizer.step()
@@ -158,7 +165,8 @@ class TD3:
         # Delayed policy updates
         if self.total_it % self.config.policy_freq != 0:
             return None
-        loss_pi = self.actor_loss(batch)
+        with self._arithmetic():
+            loss_pi = self.actor_loss(batch)
         self.actor_optimizer.zero_grad(set_to_none=True)
         # Gradients for phi only: the critic's weight gradients from this loss would be discarded
         # (the critic's next step zeroes them first), so they are not computed.

@@ -151,3 +151,26 @@ def test_lean_actor_step_matches_the_plain_autograd_update_bit_for_bit():
             plain.soft_update()
     for name in ("actor", "critic", "actor_target", "critic_target"):
         assert same(params(getattr(lean, name)), params(getattr(plain, name))), name
+
+
+def test_bf16_autocast_is_opt_in_and_runs_the_update_in_bfloat16():
+    """The default update enters no autocast; the opt-in one computes its layers in bfloat16 and
+    keeps weights in float32, so it moves them close to, but not exactly like, the exact path."""
+    torch.manual_seed(0)
+    exact = tiny_agent()
+    torch.manual_seed(0)
+    fast = tiny_agent(arithmetic="bf16-autocast")
+    assert exact.config.arithmetic == "exact" and same(params(exact.critic), params(fast.critic))
+    seen = {}
+    for name, agent in (("exact", exact), ("bf16", fast)):
+        agent.critic.q1_net[0].register_forward_hook(lambda m, i, out, name=name: seen.setdefault(name, out.dtype) and None)
+        torch.manual_seed(1)
+        for _ in range(4):
+            agent.update(tiny_batch())
+    assert seen == {"exact": torch.float32, "bf16": torch.bfloat16}
+    assert all(p.dtype == torch.float32 for p in params(fast.critic) + params(fast.actor))
+    assert not same(params(exact.critic), params(fast.critic))
+    for a, b in zip(params(exact.critic), params(fast.critic)):
+        assert torch.allclose(a, b, atol=2e-2)
+    with pytest.raises(ValueError, match="arithmetic"):
+        TD3Config(arithmetic="fp8")

@@ -1,0 +1,61 @@
+"""Is the opt-in arithmetic safe for a sweep? Learning curves of TD3 with ``arithmetic="exact"``
+(the default) and ``"bf16-autocast"``, the same seeds, side by side.
+
+Pendulum-v1 with the paper's TD3 (400-300 networks, batch 128, 1000 random warm-up steps), 15,000
+steps, 10 evaluation episodes every 1,000 steps, seeds 0-2. The runs live in the ``data/arithmetic``
+store like any other (resumable, committed); chapter 9 draws them. This is a learning check, not a
+timing: the speed of each path is measured in ``throughput.py`` and ``update_time.py``.
+
+    python benchmarks/arithmetic_curves.py [--workers 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from eecl_lite import RunConfig
+from eecl_lite.config import ARITHMETICS
+
+STORE = Path(__file__).resolve().parents[1] / "data" / "arithmetic"
+SEEDS = (0, 1, 2)
+STEPS, FINAL_WINDOW = 15_000, 5_000
+
+
+def runs() -> list[RunConfig]:
+    """Every (arithmetic, seed) run, seed by seed so a cut-short sweep still gives pairs."""
+    base = RunConfig(env="Pendulum-v1", method="td3", total_steps=STEPS, eval_every=1000, eval_episodes=10, checkpoint_every=5000)
+    return [base.replace(seed=s, arithmetic=a) for s in SEEDS for a in ARITHMETICS]
+
+
+def summary(store: Path = STORE):
+    """Per arithmetic: mean evaluation return over the last ``FINAL_WINDOW`` steps, per seed, and
+    the paired differences bf16 minus exact."""
+    import pandas as pd
+
+    from eecl_lite.store import is_done, load_evals
+
+    done = [c for c in runs() if is_done(c, store)]
+    if not done:
+        return pd.DataFrame()
+    ev = load_evals(done, store)  # every config field is a column, "arithmetic" too
+    late = ev[ev["step"] > STEPS - FINAL_WINDOW].groupby(["arithmetic", "seed"])["return_mean"].mean().unstack(0)
+    return late.dropna()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args()
+    from eecl_lite.store import ensure
+
+    ensure(runs(), STORE, workers=args.workers)
+    late = summary()
+    print(late.round(1).to_string())
+    if {"exact", "bf16-autocast"} <= set(late.columns):
+        d = late["bf16-autocast"] - late["exact"]
+        print(f"bf16-autocast minus exact, mean return over the last {FINAL_WINDOW:,} steps: {d.mean():+.1f} (seeds: {', '.join(f'{v:+.1f}' for v in d)})")
+
+
+if __name__ == "__main__":
+    main()
