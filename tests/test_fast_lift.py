@@ -88,6 +88,21 @@ def test_acceleration_survives_resets_without_stacking():
     assert raw._update_observables.__wrapped__.func is type(raw)._update_observables
 
 
+def test_after_every_reset_only_the_action_substep_runs_robosuites_own_code(monkeypatch):
+    """Each reset rebuilds the controllers; if the flat substeps were not rebuilt with them, the
+    fallback would quietly run robosuite's code at all 25 substeps (same numbers, lost speed)."""
+    env = make_env("Lift", horizon=20, seed=0, observation_set="robosuite-1.4.0")
+    cls = type(env.unwrapped.robosuite_env)
+    calls, real = [], cls._pre_action
+    monkeypatch.setattr(cls, "_pre_action", lambda self, action, policy_step=False: (calls.append(policy_step), real(self, action, policy_step))[1])
+    for k in range(3):
+        env.reset(seed=k)  # re-accelerates, on the counting method
+        calls.clear()
+        for _ in range(2):
+            env.step(np.zeros(7, dtype=np.float32))
+        assert calls == [True, True], f"after reset {k}: robosuite's substep code ran {len(calls)} times in 2 steps"
+
+
 def test_a_controller_set_up_it_does_not_reproduce_keeps_robosuites_substeps():
     """The flat substeps reproduce one set-up (OSC in the base frame, uncoupled, no interpolator);
     anything else is left to robosuite's own code rather than approximated."""

@@ -40,14 +40,28 @@ def test_checkpoint_policy_replays_the_logged_evaluation_episode_exactly(tmp_pat
     path = save_checkpoint_policy(folder, 200, ckpts)
     assert path.name == "policy-200.npz"
     logged = pd.read_csv(folder / "eval_episodes.csv", float_precision="round_trip").query("step == 200").set_index("episode")["return"]
+    import eecl_lite.video as video
+
+    seen_threads = []
+    real_load = video.load_policy
+
+    def recording_load(*args, **kwargs):  # the actor reports the thread count it runs under
+        actor, cfg, used = real_load(*args, **kwargs)
+        actor.register_forward_hook(lambda *_: seen_threads.append(torch.get_num_threads()) and None)
+        return actor, cfg, used
+
     threads = torch.get_num_threads()
     torch.set_num_threads(2)
+    video.load_policy = recording_load
     try:
         for episode in (0, 1):
             _, ret = rollout_frames(folder, episode=episode, size=32, every=20, step=200)
             assert ret == logged[episode]
+        assert torch.get_num_threads() == 2  # the caller's count is given back
     finally:
+        video.load_policy = real_load
         torch.set_num_threads(threads)
+    assert seen_threads and set(seen_threads) == {config.torch_threads}  # the run's, not the caller's 2
 
 
 def test_missing_checkpoint_policy_is_named(tmp_path):
