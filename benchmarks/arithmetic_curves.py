@@ -6,6 +6,10 @@ steps, 10 evaluation episodes every 1,000 steps, seeds 0-2. The runs live in the
 store like any other (resumable, committed); chapter 9 draws them. This is a learning check, not a
 timing: the speed of each path is measured in ``throughput.py`` and ``update_time.py``.
 
+Then a short Lift pair: TD3 seed 0 with the study's configuration and bf16-autocast, 50,000 steps.
+Its exact counterpart costs nothing: training never depends on the budget, so the first 50,000
+steps of the study's 500k TD3 pilot run of seed 0 (``data/runs``) are that run.
+
     python benchmarks/arithmetic_curves.py [--workers 1]
 """
 
@@ -26,6 +30,18 @@ def runs() -> list[RunConfig]:
     """Every (arithmetic, seed) run, seed by seed so a cut-short sweep still gives pairs."""
     base = RunConfig(env="Pendulum-v1", method="td3", total_steps=STEPS, eval_every=1000, eval_episodes=10, checkpoint_every=5000)
     return [base.replace(seed=s, arithmetic=a) for s in SEEDS for a in ARITHMETICS]
+
+
+LIFT_STEPS = 50_000
+
+
+def lift_pair() -> tuple[RunConfig, RunConfig]:
+    """(exact, bf16-autocast) TD3 seed 0 on Lift: the study pilot's run, and the opt-in run whose
+    first ``LIFT_STEPS`` steps it is compared with."""
+    from eecl_lite.experiments import study_runs
+
+    exact = next(c for g, c in study_runs("study") if g == "pilot" and c.method == "td3" and c.seed == 0)
+    return exact, exact.replace(total_steps=LIFT_STEPS, arithmetic="bf16-autocast")
 
 
 def summary(store: Path = STORE):
@@ -50,6 +66,7 @@ def main() -> None:
     from eecl_lite.store import ensure
 
     ensure(runs(), STORE, workers=args.workers)
+    ensure([lift_pair()[1]], STORE, workers=1)
     late = summary()
     print(late.round(1).to_string())
     if {"exact", "bf16-autocast"} <= set(late.columns):
