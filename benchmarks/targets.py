@@ -47,7 +47,10 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
         opt_in = tp[tp["impl"] == "eecl_lite, bf16-autocast"]
         if len(opt_in):
             r3 = opt_in["train_steps_per_s"].iloc[0] / sb3["train_steps_per_s"]
-            rows.append(("the same with opt-in arithmetic paths: ≥ 3×, with equivalence curves", f"{r3:.2f}× (bf16-autocast)", bool(r3 >= 3)))
+            curves = (results.parent.parent / "data" / "arithmetic").glob("*/result.json")  # the equivalence runs (arithmetic_curves.py)
+            finished = sum(1 for _ in curves)
+            rows.append(("the same with opt-in arithmetic paths: ≥ 3×, with equivalence curves",
+                         f"{r3:.2f}× (bf16-autocast; {finished} equivalence runs finished)", bool(r3 >= 3 and finished > 0)))
         else:
             rows.append(("the same with opt-in arithmetic paths: ≥ 3×, with equivalence curves", "not measured", None))
         rows.append(("the same against SB3 on the fast step (isolates the learner)",
@@ -63,7 +66,7 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
                      f"{env['ratio_max']:.2f}×)", bool(env["ratio_median"] >= 3)))  # fmt: skip
     upd = _read(results, "update_time.csv")
     if upd is not None:
-        ours = upd[upd["what"].str.contains("eecl_lite")].iloc[0]
+        ours = upd[upd["what"] == "update: fused optimisers, actor-loss gradients for the actor only (eecl_lite)"].iloc[0]
         products = upd[upd["what"] == "matrix products alone"].iloc[0]
         peak = upd[upd["what"].str.startswith("1024")].iloc[0]["gflop_per_s"]
         overhead = ours["ms"] - products["ms"]

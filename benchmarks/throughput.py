@@ -47,7 +47,7 @@ def ours(method: str, total: int, seed: int = 0, arithmetic: str = "exact") -> d
     from eecl_lite import RunConfig
     from eecl_lite.train import train
 
-    config = RunConfig(env="Lift", method=method, seed=seed, total_steps=total, eval_every=10**9, eval_episodes=1, horizon=HORIZON, arithmetic=arithmetic)
+    config = RunConfig(env="Lift", method=method, seed=seed, total_steps=total, eval_every=10**9, eval_episodes=1, horizon=HORIZON).replace(arithmetic=arithmetic)
     with tempfile.TemporaryDirectory() as tmp:
         began = time.time()
         result = json.loads((train(config, tmp, progress=False) / "result.json").read_text())

@@ -277,8 +277,10 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
        continues to its full budget and the gate is taken again there.
        The pilot's runs move on together, ``PILOT_STRIDE`` steps at a time, so a sweep cut short
        still leaves them paired.
-    3. After the gate at the pilot's budget: the runs of the plan's amendment 1
-       (``long_study_runs``), brought to the milestone together before any goes further.
+    3. After the gate at the pilot's budget, the runs of the plan's amendment 1
+       (``long_study_runs``), group after group: the primary pair's other seeds to the pilot's
+       budget whatever the gate says, then, only if it passed, the rest of the headline and the
+       ablations. Each group goes seed by seed (its list order), without a milestone.
     """
     from eecl_lite.sweep import is_paused, sweep
 
@@ -308,10 +310,17 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     if again.verdict == "undecided":
         print("the second gate cannot be taken (a pilot run failed or its logs are missing): nothing else is trained", flush=True)
         return 0
-    rest = [c for g, c in long_study_runs(profile, again.verdict == "passed") if g != "pilot"]
-    print(f"plan amendment 1 (book/plan.md): {len(rest)} more runs, the headline at {full:,} steps"
+    defined = long_study_runs(profile, again.verdict == "passed")
+    stages = [[c for g, c in defined if g == group] for group in ("primary", "headline", "ablation")]
+    print(f"plan amendment 1 (book/plan.md): {sum(map(len, stages))} more runs, the headline at {full:,} steps"
           + ("" if again.verdict == "passed" else " (the primary comparison only: the gate failed again)"), flush=True)  # fmt: skip
-    return sweep(rest, store, milestone=milestone, **later)
+    worst = 0
+    for stage in [s for s in stages if s]:  # in the plan's order, each group seed by seed
+        # these runs are new to this call's --retry-failed, which the pilot's calls kept to themselves
+        worst = max(worst, sweep(stage, store, **{**later, "retry_failed": kwargs.get("retry_failed", False)}))
+        if is_paused(store):
+            break
+    return worst
 
 
 def _next_pilot_step(profile: str, store: str | os.PathLike[str]) -> int:
@@ -368,6 +377,8 @@ def main(argv: list[str] | None = None) -> int:
 
     store = args.store or STORES[args.profile]
     runs = all_runs(args.profile)
+    if args.profile.startswith("study"):  # the runs the plan defines now, given the gates the store decides
+        runs = list({c.run_id(): c for _, c in current_study_runs(args.profile, store)}.values())
     if args.pause:
         return pause(store)
     milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
@@ -375,11 +386,11 @@ def main(argv: list[str] | None = None) -> int:
         gate = learning_gate(args.profile, store) if args.profile.startswith("study") else None
         if gate is not None and gate.verdict == "failed" and args.milestone is None:
             milestone = _next_pilot_step(args.profile, store)  # the stride the sweep is training towards
-        if gate is not None:
-            runs = list({c.run_id(): c for _, c in current_study_runs(args.profile, store)}.values())
         print_status(runs, store, args.checkpoint_dir, milestone)
         if gate is not None:
             print(gate.sentence().replace("**", ""))
+            if gate.verdict == "failed":  # amendment 1's second gate, at the pilot's budget
+                print(learning_gate(args.profile, store, max(c.total_steps for g, c in study_runs(args.profile) if g == "pilot")).sentence().replace("**", ""))
         return 0
     options = {"workers": args.workers, "checkpoint_root": args.checkpoint_dir, "retry_failed": args.retry_failed,
                "executor": args.executor, "address": args.address}  # fmt: skip

@@ -91,30 +91,37 @@ def test_a_failed_gate_spends_nothing_on_the_headline(tmp_path):
             assert progress(c, store) == 0
 
 
-@pytest.mark.parametrize("second", ["passed", "failed"])
+@pytest.mark.parametrize("second", ["passed", "failed", "undecided"])
 def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, second):
-    """Gate failed at 200k: the pilot alone, 100k at a time, to 500k; then td3/eecl seeds 2-4 at
-    500k whatever the second gate says, and the rest of the study only if it passes."""
+    """Gate failed at 200k: the pilot alone, 100k at a time, to 500k. Then, group after group and
+    each seed by seed: td3/eecl seeds 2-4 at 500k unless the second gate is undecided, and the
+    rest of the headline and the ablations only if it passed."""
     from eecl_lite import experiments, sweep as sweep_module
 
     calls = []
-    monkeypatch.setattr(sweep_module, "sweep", lambda runs, store, until=None, milestone=None, **k: calls.append((runs, until, milestone)) or 0)
+    monkeypatch.setattr(sweep_module, "sweep", lambda runs, store, until=None, milestone=None, **k: calls.append((runs, until, milestone, k)) or 0)
     monkeypatch.setattr(sweep_module, "is_paused", lambda store: False)
     monkeypatch.setattr(experiments, "_keep_milestone_policies", lambda *a: True)
     monkeypatch.setattr(experiments, "learning_gate", lambda profile, store, step=None: experiments.Gate(step or 200_000, "failed" if (step or 200_000) == 200_000 else second, {}))
-    assert experiments.study_sweep("study", "unused") == 0
+    assert experiments.study_sweep("study", "unused", retry_failed=True) == 0
     pilot = {c.run_id() for g, c in experiments.study_runs() if g == "pilot"}
-    assert [u for _, u, _ in calls[:-1]] == [200_000, 300_000, 400_000, 500_000] and all({c.run_id() for c in r} == pilot for r, _, _ in calls[:-1])
-    rest, until, milestone = calls[-1]
-    assert until is None and milestone == 200_000 and all(c.total_steps == 500_000 or c.total_steps == 100_000 for c in rest)
-    primary = [(c.method, c.seed) for c in rest if c.total_steps == 500_000 and c.method in ("td3", "eecl") and not c.eecl.standardize]
-    assert primary == [(m, s) for s in (2, 3, 4) for m in ("td3", "eecl")] and [(c.method, c.seed) for c in rest[:6]] == primary
+    strides = [200_000, 300_000, 400_000, 500_000]
+    assert [u for _, u, _, _ in calls[:4]] == strides and all({c.run_id() for c in r} == pilot for r, _, _, _ in calls[:4])
+    later = calls[4:]
+    if second == "undecided":
+        assert later == []
+        return
+    assert all(u is None and m is None and k["retry_failed"] for _, u, m, k in later)  # no milestone; failed new runs retried
+    primary = later[0][0]
+    assert [(c.method, c.seed, c.total_steps, c.eecl.standardize) for c in primary] == [(m, s, 500_000, False) for s in (2, 3, 4) for m in ("td3", "eecl")]
     if second == "failed":
-        assert len(rest) == 6
-    else:
-        ablations = [c for g, c in experiments.study_runs() if g == "ablation"]
-        assert len(rest) == 6 + 13 + len(ablations) and [c.run_id() for c in rest[-len(ablations):]] == [c.run_id() for c in ablations]
-    assert {c.run_id() for c in rest}.isdisjoint(pilot)
+        assert len(later) == 1
+        return
+    headline, ablations = later[1][0], later[2][0]
+    assert len(later) == 3 and len(headline) == 13 and all(c.total_steps == 500_000 for c in headline)
+    assert [c.seed for c in headline] == sorted(c.seed for c in headline)  # seed by seed
+    assert [c.run_id() for c in ablations] == [c.run_id() for g, c in experiments.study_runs() if g == "ablation"]
+    assert not ({c.run_id() for r in (primary, headline, ablations) for c in r} & pilot)
 
 
 def test_workers_below_one_are_refused():

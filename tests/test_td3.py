@@ -154,23 +154,29 @@ def test_lean_actor_step_matches_the_plain_autograd_update_bit_for_bit():
 
 
 def test_bf16_autocast_is_opt_in_and_runs_the_update_in_bfloat16():
-    """The default update enters no autocast; the opt-in one computes its layers in bfloat16 and
-    keeps weights in float32, so it moves them close to, but not exactly like, the exact path."""
-    torch.manual_seed(0)
-    exact = tiny_agent()
-    torch.manual_seed(0)
-    fast = tiny_agent(arithmetic="bf16-autocast")
+    """The default update enters no autocast; the opt-in one computes every layer of the critic
+    and actor losses in bfloat16, keeps weights in float32, and moves them the way the exact
+    path does, up to rounding (not bit for bit)."""
+    def agent(arithmetic):
+        torch.manual_seed(0)
+        return TD3(3, LOW, HIGH, TD3Config(hidden_sizes=(64, 64), arithmetic=arithmetic))
+
+    exact, fast = agent("exact"), agent("bf16-autocast")
     assert exact.config.arithmetic == "exact" and same(params(exact.critic), params(fast.critic))
-    seen = {}
+    start = {"exact": params(exact.critic) + params(exact.actor), "bf16": params(fast.critic) + params(fast.actor)}
+    seen = {"exact": set(), "bf16": set()}
     for name, agent in (("exact", exact), ("bf16", fast)):
-        agent.critic.q1_net[0].register_forward_hook(lambda m, i, out, name=name: seen.setdefault(name, out.dtype) and None)
+        record = lambda m, i, out, name=name: seen[name].add((type(m).__name__, out.dtype)) and None  # noqa: E731
+        for module in (agent.critic.q1_net[0], agent.critic.q2_net[-1], agent.actor.net[0]):
+            module.register_forward_hook(record)
         torch.manual_seed(1)
-        for _ in range(4):
+        for _ in range(4):  # two critic steps and two actor steps
             agent.update(tiny_batch())
-    assert seen == {"exact": torch.float32, "bf16": torch.bfloat16}
-    assert all(p.dtype == torch.float32 for p in params(fast.critic) + params(fast.actor))
-    assert not same(params(exact.critic), params(fast.critic))
-    for a, b in zip(params(exact.critic), params(fast.critic)):
-        assert torch.allclose(a, b, atol=2e-2)
+    assert seen["exact"] == {("Linear", torch.float32)} and seen["bf16"] == {("Linear", torch.bfloat16)}
+    end = {"exact": params(exact.critic) + params(exact.actor), "bf16": params(fast.critic) + params(fast.actor)}
+    assert all(p.dtype == torch.float32 for p in end["bf16"])
+    assert not same(end["exact"], end["bf16"])
+    step = {k: torch.cat([(b - a).ravel() for a, b in zip(start[k], end[k])]) for k in start}
+    assert torch.nn.functional.cosine_similarity(step["exact"], step["bf16"], dim=0) > 0.9  # the same direction
     with pytest.raises(ValueError, match="arithmetic"):
         TD3Config(arithmetic="fp8")
