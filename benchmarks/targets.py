@@ -70,8 +70,15 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
         products = upd[upd["what"] == "matrix products alone"].iloc[0]
         peak = upd[upd["what"].str.startswith("1024")].iloc[0]["gflop_per_s"]
         overhead = ours["ms"] - products["ms"]
-        rows.append(("one TD3 update, default path: the overhead around the products at most half of 4.7 ms (9.9 − 5.2)",
-                     f"{overhead:.2f} ms of {ours['ms']:.2f} ms", bool(overhead <= 4.7 / 2)))
+        # The 4.7 ms (9.9 - 5.2) was measured when the host ran slower; the host's speed
+        # drifts between sessions, so the target is judged on a ratio from one run: the overhead
+        # per ms of products, 4.7 / 5.2 = 0.90 then, at most half that (0.45) to meet it.
+        start_ratio = (9.9 - 5.2) / 5.2
+        ratio = overhead / products["ms"]
+        rows.append(("one TD3 update, default path: the overhead around the products at least halved (per ms of products: "
+                     f"{start_ratio:.2f} at the start, so ≤ {start_ratio / 2:.2f})",
+                     f"{overhead:.2f} ms over {products['ms']:.2f} ms of products ({ratio:.2f} per ms) in a {ours['ms']:.2f} ms update",
+                     bool(ratio <= start_ratio / 2)))
         rows.append(("achieved GFLOP/s of one update, against one core's peak", f"{ours['gflop_per_s']:.0f} of {peak:.0f} GFLOP/s", None))
     if meta is not None:
         sc = meta["scaling"]
