@@ -21,7 +21,7 @@ import pandas as pd
 from scipy import stats
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "holm_family", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -305,6 +305,36 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     better, worse = (lo > 0, hi < 0) if higher_is_better else (hi < 0, lo > 0)
     verdict = "better" if better else "worse" if worse else "inconclusive"
     return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
+
+
+def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]], alpha: float = 0.05) -> pd.DataFrame:
+    """The plan's secondary comparisons as one Holm-corrected family: for each ``name: (a, b)``
+    of paired scores (seed order), the paired IQM difference b - a with its bootstrap interval,
+    a paired t-test's p, Holm's adjusted p across the family, and the verdict ("b higher",
+    "b lower" only when the adjusted p is below ``alpha``, else "inconclusive"). Comparisons
+    with fewer than two pairs are listed, not tested, and do not count in the family."""
+    rows = []
+    for name, (a, b) in comparisons.items():
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        keep = np.isfinite(a) & np.isfinite(b)
+        a, b = a[keep], b[keep]
+        row: dict[str, Any] = {"comparison": name, "pairs": len(a)}
+        if len(a) >= 2:
+            d = iqm_difference(a, b, paired=True)
+            diffs = b - a
+            p = 1.0 if np.all(diffs == diffs[0]) and diffs[0] == 0 else float(stats.ttest_rel(b, a).pvalue)
+            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=p if np.isfinite(p) else 1.0)
+        rows.append(row)
+    table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p"])
+    tested = table["p"].notna()
+    table["p_holm"] = np.nan
+    if tested.any():
+        table.loc[tested, "p_holm"] = holm(table.loc[tested, "p"].to_numpy())
+    table["verdict"] = [
+        "not tested (fewer than 2 pairs)" if not np.isfinite(q) else ("b higher" if d > 0 else "b lower") if q < alpha else "inconclusive"
+        for q, d in zip(table["p_holm"].astype(float), table["diff"].astype(float))
+    ]
+    return table
 
 
 def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:

@@ -106,3 +106,20 @@ def test_a_verdict_in_a_family_of_tests_decides_on_holms_adjusted_p():
     assert "higher by 5" in verdict(result, "x")
     adjusted = verdict({**result, "p_holm": 0.08}, "x")
     assert "no detectable difference" in adjusted and "Holm-adjusted Welch p = 0.08" in adjusted
+
+
+def test_the_secondary_family_is_holm_corrected_together_and_skips_what_cannot_be_tested():
+    from eecl_lite.report import holm, holm_family
+
+    rng = np.random.default_rng(0)
+    a = rng.normal(100, 5, 5)
+    clear = a + 30 + rng.normal(0, 1, 5)  # a large, consistent gain
+    faint = a + rng.normal(3, 5, 5)
+    table = holm_family({"clear": (a, clear), "faint": (a, faint), "lonely": ([1.0], [2.0])}).set_index("comparison")
+    assert table.loc["clear", "verdict"] == "b higher" and table.loc["faint", "verdict"] == "inconclusive"
+    assert table.loc["lonely", "verdict"].startswith("not tested") and np.isnan(table.loc["lonely", "p_holm"])
+    tested = table.dropna(subset=["p"])
+    assert np.allclose(tested["p_holm"], holm(tested["p"]))  # one family of the two tested, not per comparison
+    assert (tested["p_holm"] >= tested["p"]).all()
+    lower = holm_family({"x": (clear, a)})
+    assert lower["verdict"].iloc[0] == "b lower" and lower["diff"].iloc[0] < 0
