@@ -52,8 +52,11 @@ def test_pause_stops_the_smoke_study_at_checkpoints_and_the_status_shows_it(tmp_
     shown = subprocess.run(cmd[:4] + ["--store", str(store), "--status"], capture_output=True, text=True, timeout=60)
     lines = shown.stdout.splitlines()
     assert lines[0].startswith("paused") and first.run_id() in lines[0]
-    assert "not started" in lines[-3] and "0 running" in lines[-2]
-    assert lines[-1].startswith("Learning gate at 200 steps")
+    summary = next(line for line in lines if " not started of " in line)
+    assert "0 running" in summary and "not started" in lines[lines.index(summary) - 1]
+    gates = lines[lines.index(summary) + 1 :]  # the gate at the milestone, and after a failure there the one at the pilot's budget
+    assert gates and gates[0].startswith("Learning gate at 200 steps")
+    assert len(gates) == (2 if "not passed" in gates[0] else 1) and all(g.startswith("Learning gate at") for g in gates)
     assert progress(first, store) >= 100 and not is_done(first, store)
 
 
