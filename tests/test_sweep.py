@@ -151,3 +151,18 @@ def test_in_process_training_after_numpy_is_loaded_also_runs_one_blas_thread(tmp
     folder = train(pendulum().replace(total_steps=200, eval_every=200), tmp_path)
     pools = json.loads((folder / "config.json").read_text())["provenance"]["thread_pools"]
     assert all(p.endswith(":1") for p in pools if p.startswith("openblas")), pools
+
+
+def test_a_pause_between_the_pilots_strides_ends_the_study_sweep_there(monkeypatch):
+    """A pause requested while the pilot moves towards 500k stops the study at that stride: no
+    later stride, no gate at the pilot's budget, nothing of amendment 1's runs."""
+    from eecl_lite import experiments, sweep as sweep_module
+
+    calls = []
+    monkeypatch.setattr(sweep_module, "sweep", lambda runs, store, until=None, **k: calls.append(until) or 0)
+    monkeypatch.setattr(sweep_module, "is_paused", lambda store: len(calls) >= 2)  # paused during the 300k stride
+    monkeypatch.setattr(experiments, "_keep_milestone_policies", lambda *a: True)
+    gates = []
+    monkeypatch.setattr(experiments, "learning_gate", lambda profile, store, step=None: gates.append(step) or experiments.Gate(200_000, "failed", {}))
+    assert experiments.study_sweep("study", "unused") == 0
+    assert calls == [200_000, 300_000] and gates == [200_000]
