@@ -24,7 +24,7 @@ from typing import Any
 
 import torch
 
-from eecl_lite.run_folder import commit
+from eecl_lite.run_folder import atomic_write
 
 __all__ = ["checkpoint_root", "checkpoint_dir", "save", "load_latest", "adopt_legacy", "discard", "KEEP"]
 
@@ -70,14 +70,7 @@ def save(state: dict[str, Any], folder: Path, step: int) -> Path:
     for stale in folder.glob("*.tmp"):  # left by a process killed mid-write
         stale.unlink(missing_ok=True)
     path = folder / f"checkpoint-{step}.pt"
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            torch.save(state, fh)
-        commit(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda fh: torch.save(state, fh))
     for old in _files(folder)[KEEP:]:
         old.unlink(missing_ok=True)
     return path

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from eecl_lite.config import EECLConfig, RunConfig
+from eecl_lite.config import EECLConfig, RunConfig, TD3Config
 from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs"]
@@ -41,7 +41,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @dataclass(frozen=True)
 class Profile:
-    """The budget shared by every run of a profile."""
+    """The budget shared by every run of a profile. Fields named like a ``RunConfig`` (or
+    ``TD3Config``) field set it in ``base_config``; ``seeds``, ``ablation_steps`` and
+    ``milestone`` shape the sweep."""
 
     seeds: tuple[int, ...]
     total_steps: int
@@ -112,13 +114,9 @@ def _profile(name: str) -> Profile:
 def base_config(profile: str) -> RunConfig:
     """Panda Lift, dense reward, with the profile's budget and the paper's hyperparameters."""
     p = _profile(profile)
-    config = RunConfig(
-        env="Lift", total_steps=p.total_steps, eval_every=p.eval_every, eval_episodes=p.eval_episodes, horizon=p.horizon,
-        observation_set=p.observation_set, early_eval_every=p.early_eval_every, early_eval_until=p.early_eval_until,
-        state_sample_every=p.state_sample_every, probe_thresholds=p.probe_thresholds, probe_thresholds_std=p.probe_thresholds_std,
-        checkpoint_every=p.checkpoint_every,
-    )  # fmt: skip
-    return config.replace(start_steps=p.start_steps)
+    # every Profile field a run config has (its own or its TD3 part's) passes through by name
+    names = {f.name for f in dataclasses.fields(RunConfig)} | {f.name for f in dataclasses.fields(TD3Config)}
+    return RunConfig(env="Lift").replace(**{f.name: getattr(p, f.name) for f in dataclasses.fields(Profile) if f.name in names})
 
 
 def _seeds(profile: str, seeds: tuple[int, ...] | list[int] | None) -> tuple[int, ...]:
@@ -174,7 +172,7 @@ def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
     """
     p = _profile(profile)
     base = base_config(profile)
-    pilot_steps = PILOT_STEPS if profile == "study" else 2 * p.total_steps
+    pilot_steps = pilot_budget(profile)
     eps_std = SELECTIVE_EPS_STD
     std = base.replace(method="eecl", standardize=True, threshold=eps_std)
     short = budget(profile)
@@ -194,6 +192,18 @@ def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
     return runs
 
 
+def pilot_budget(profile: str = "study") -> int:
+    """Steps of the pilot's runs (``PILOT_STEPS`` on ``study``; twice the budget on the smoke
+    profiles, so the smoke sweep crosses a milestone): after the plan's amendment 1, the
+    headline's budget too."""
+    return PILOT_STEPS if profile == "study" else 2 * _profile(profile).total_steps
+
+
+def pilot_runs(profile: str = "study") -> list[RunConfig]:
+    """The pilot's runs (``study_runs``' first group): td3 and eecl, seeds 0-1."""
+    return [c for g, c in study_runs(profile) if g == "pilot"]
+
+
 def long_study_runs(profile: str = "study", second_gate_passed: bool = True) -> list[tuple[str, RunConfig]]:
     """The study as the plan's amendment 1 redefines it after the gate failed at the milestone
     (book/plan.md): the headline at the pilot's budget, so the pilot's runs are its seeds 0-1.
@@ -208,7 +218,7 @@ def long_study_runs(profile: str = "study", second_gate_passed: bool = True) -> 
     """
     first = study_runs(profile)
     pilot = [(g, c) for g, c in first if g == "pilot"]
-    full = max(c.total_steps for _, c in pilot)
+    full = pilot_budget(profile)
     long = lambda group, c: (group, c.replace(total_steps=full))  # noqa: E731
     primary = lambda c: c.method == "td3" or (c.method == "eecl" and not c.eecl.standardize)  # noqa: E731
     runs = pilot + [long("primary", c) for g, c in first if g == "headline" and primary(c)]
@@ -224,8 +234,7 @@ def current_study_runs(profile: str, store: str | os.PathLike[str]) -> list[tupl
     run the second gate could release while it is undecided)."""
     if learning_gate(profile, store).verdict != "failed":
         return study_runs(profile)
-    full = max(c.total_steps for g, c in study_runs(profile) if g == "pilot")
-    return long_study_runs(profile, learning_gate(profile, store, full).verdict != "failed")
+    return long_study_runs(profile, learning_gate(profile, store, pilot_budget(profile)).verdict != "failed")
 
 
 #: The plan's learning gate (book/plan.md): both TD3 pilot seeds score at least this much.
@@ -252,7 +261,7 @@ def learning_gate(profile: str, store: str | os.PathLike[str], step: int | None 
     """The plan's gate at ``step`` (default: the profile's milestone). One seed below the bar
     decides a failure; a pass needs every TD3 pilot seed there."""
     step = step or _profile(profile).milestone
-    td3 = [c for g, c in study_runs(profile) if g == "pilot" and c.method == "td3"]
+    td3 = [c for c in pilot_runs(profile) if c.method == "td3"]
     started = [c for c in td3 if progress(c, store) > 0]
     evals = load_evals(started, store, partial=True) if started else None
     returns: dict[int, float | None] = {}
@@ -284,8 +293,7 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     """
     from eecl_lite.sweep import is_paused, sweep
 
-    runs = study_runs(profile)
-    pilot = [c for g, c in runs if g == "pilot"]
+    pilot = pilot_runs(profile)
     milestone = _profile(profile).milestone
     sweep(pilot, store, until=milestone, **kwargs)
     later = {**kwargs, "retry_failed": False, "clear_pause": False}  # once, in the first call
@@ -300,7 +308,7 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     if gate.verdict == "undecided":
         print("the gate cannot be taken (a pilot run failed or its logs are missing): nothing else is trained", flush=True)
         return 0
-    full = max(c.total_steps for c in pilot)
+    full = pilot_budget(profile)
     for step in [*range(milestone + PILOT_STRIDE, full, PILOT_STRIDE), full]:  # seeds move together, so a cut stays paired
         sweep(pilot, store, until=step, **later)
         if is_paused(store):
@@ -325,8 +333,7 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
 
 def _next_pilot_step(profile: str, store: str | os.PathLike[str]) -> int:
     """After a failed gate: the step the pilot's runs are being brought to together."""
-    pilot = [c for g, c in study_runs(profile) if g == "pilot"]
-    lowest, full = min(progress(c, store) for c in pilot), max(c.total_steps for c in pilot)
+    lowest, full = min(progress(c, store) for c in pilot_runs(profile)), pilot_budget(profile)
     return min(full, (lowest // PILOT_STRIDE + 1) * PILOT_STRIDE)
 
 
@@ -376,11 +383,11 @@ def main(argv: list[str] | None = None) -> int:
     from eecl_lite.sweep import pause, print_status, sweep
 
     store = args.store or STORES[args.profile]
+    if args.pause:  # at once: it reads no logs
+        return pause(store)
     runs = all_runs(args.profile)
     if args.profile.startswith("study"):  # the runs the plan defines now, given the gates the store decides
         runs = list({c.run_id(): c for _, c in current_study_runs(args.profile, store)}.values())
-    if args.pause:
-        return pause(store)
     milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
     if args.status or args.list:
         gate = learning_gate(args.profile, store) if args.profile.startswith("study") else None
@@ -390,7 +397,7 @@ def main(argv: list[str] | None = None) -> int:
         if gate is not None:
             print(gate.sentence().replace("**", ""))
             if gate.verdict == "failed":  # amendment 1's second gate, at the pilot's budget
-                print(learning_gate(args.profile, store, max(c.total_steps for g, c in study_runs(args.profile) if g == "pilot")).sentence().replace("**", ""))
+                print(learning_gate(args.profile, store, pilot_budget(args.profile)).sentence().replace("**", ""))
         return 0
     options = {"workers": args.workers, "checkpoint_root": args.checkpoint_dir, "retry_failed": args.retry_failed,
                "executor": args.executor, "address": args.address}  # fmt: skip

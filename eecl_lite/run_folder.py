@@ -24,9 +24,9 @@ import os
 import platform
 import subprocess
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 __all__ = [
     "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
@@ -115,13 +115,15 @@ def _strict(obj: Any) -> Any:
     return obj
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write to a temporary file and rename it over ``path``: readers never see half a file.
-    A failed write leaves no temporary file behind (a full disk must not stay full)."""
+def atomic_write(path: Path, data: bytes | Callable[[BinaryIO], object]) -> None:
+    """Write ``data`` (bytes, or a function that writes to the open file, so that a large
+    checkpoint streams without a second copy in memory) to a temporary file and rename it over
+    ``path``: readers never see half a file. A failed write leaves no temporary file behind (a
+    full disk must not stay full)."""
     tmp = path.with_name(path.name + ".tmp")
     try:
         with open(tmp, "wb") as fh:
-            fh.write(data)
+            data(fh) if callable(data) else fh.write(data)
         commit(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
