@@ -72,9 +72,10 @@ PROFILES: dict[str, Profile] = {
         observation_set="robosuite-1.4.0", early_eval_every=10_000, early_eval_until=100_000, state_sample_every=50,
         probe_thresholds=(0.1,), probe_thresholds_std=(2.4,), checkpoint_every=10_000, milestone=200_000,
     ),  # fmt: skip
-    # The study's shape at smoke size: CI runs its sweep commands (status, pause, milestone) on it.
+    # The study's shape at smoke size: CI runs its sweep commands (status, pause, milestone) on it,
+    # and seed 2 (beyond the pilot's) gives amendment 1's primary group a run to train.
     "study-smoke": Profile(
-        seeds=(0, 1), total_steps=400, eval_every=200, eval_episodes=1, horizon=100, start_steps=100, ablation_steps=200,
+        seeds=(0, 1, 2), total_steps=400, eval_every=200, eval_episodes=1, horizon=100, start_steps=100, ablation_steps=200,
         observation_set="robosuite-1.4.0", early_eval_every=100, early_eval_until=200, state_sample_every=50,
         probe_thresholds=(0.1,), probe_thresholds_std=(2.4,), checkpoint_every=100, milestone=200,
     ),  # fmt: skip

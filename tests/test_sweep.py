@@ -79,18 +79,24 @@ def test_learning_gate_follows_the_plan(monkeypatch):
     assert failed_early.verdict == "failed" and "not passed" in failed_early.sentence() and "not there yet" in failed_early.sentence()
 
 
-def test_a_failed_gate_spends_nothing_on_the_headline(tmp_path):
-    """The study sweep trains the pilot to the milestone, takes the gate, and on a failure (a
-    smoke-sized TD3 learns nothing) continues only the pilot, to its full budget."""
-    from eecl_lite.experiments import learning_gate, study_runs, study_sweep
+def test_failed_gates_train_only_what_the_plan_releases(tmp_path):
+    """End to end on the smoke study, where a smoke-sized TD3 learns nothing: the pilot to the
+    milestone, the gate (failed), the pilot alone to its full budget, the second gate (failed),
+    then amendment 1's primary runs (td3 and eecl, seed 2, at the pilot's budget) and nothing else."""
+    from eecl_lite.experiments import learning_gate, long_study_runs, pilot_budget, study_runs, study_sweep
 
     store = tmp_path / "store"
     assert study_sweep("study-smoke", store, workers=2) == 0
     assert learning_gate("study-smoke", store).verdict == "failed"
-    for group, c in study_runs("study-smoke"):
-        assert (store / c.run_id() / "policy-200.npz").exists() == (group == "pilot")  # the milestone's policy, for videos
-        assert is_done(c, store) == (group == "pilot"), (group, c.run_id())
-        if group != "pilot":
+    assert learning_gate("study-smoke", store, pilot_budget("study-smoke")).verdict == "failed"
+    released = long_study_runs("study-smoke", second_gate_passed=False)
+    assert [(c.method, c.seed) for g, c in released if g == "primary"] == [("td3", 2), ("eecl", 2)]
+    trained = {c.run_id() for _, c in released}
+    defined = {c.run_id(): (g, c) for g, c in study_runs("study-smoke") + long_study_runs("study-smoke")}
+    for run_id, (group, c) in defined.items():
+        assert (store / run_id / "policy-200.npz").exists() == (group == "pilot")  # the milestone's policy, for videos
+        assert is_done(c, store) == (run_id in trained), (group, run_id)
+        if run_id not in trained:
             assert progress(c, store) == 0
 
 
