@@ -34,7 +34,8 @@ from typing import Any
 from eecl_lite.config import EECLConfig, RunConfig, TD3Config
 from eecl_lite.store import load_evals, progress
 
-__all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs"]
+__all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
+           "study_runs", "long_study_runs", "current_study_runs", "pilot_budget", "pilot_runs", "learning_gate", "study_sweep"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -117,7 +118,14 @@ def base_config(profile: str) -> RunConfig:
     p = _profile(profile)
     # every Profile field a run config has (its own or its TD3 part's) passes through by name
     names = {f.name for f in dataclasses.fields(RunConfig)} | {f.name for f in dataclasses.fields(TD3Config)}
-    return RunConfig(env="Lift").replace(**{f.name: getattr(p, f.name) for f in dataclasses.fields(Profile) if f.name in names})
+    fields = {f.name: getattr(p, f.name) for f in dataclasses.fields(Profile)}
+    if set(fields) - names != _SWEEP_FIELDS:  # a misspelt field would otherwise drop out silently
+        raise TypeError(f"Profile fields neither in RunConfig nor the sweep's: {sorted(set(fields) - names - _SWEEP_FIELDS)}")
+    return RunConfig(env="Lift").replace(**{k: v for k, v in fields.items() if k in names})
+
+
+#: The Profile fields that shape the sweep rather than a run.
+_SWEEP_FIELDS = {"seeds", "ablation_steps", "milestone"}
 
 
 def _seeds(profile: str, seeds: tuple[int, ...] | list[int] | None) -> tuple[int, ...]:

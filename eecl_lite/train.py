@@ -392,7 +392,7 @@ class _Run:
     def _finish(self, wall: float) -> None:
         self._write_logs()
         (self.run_dir / rf.PROGRESS).unlink(missing_ok=True)  # result.json below says it all
-        rf.atomic_write(self.run_dir / "policy.pt", _torch_bytes(self.agent.actor.state_dict()))
+        rf.atomic_write(self.run_dir / "policy.pt", lambda fh: torch.save(self.agent.actor.state_dict(), fh))
         save_policy_fp16(self.agent.actor, self.run_dir)  # small enough to commit: videos without retraining
         last = self.evals[-1]
         rf.write_json(self.run_dir / rf.RESULT, {
@@ -465,13 +465,6 @@ def _npy_bytes(array: np.ndarray) -> bytes:
     np.save(buf, array)
     return buf.getvalue()
 
-
-def _torch_bytes(obj: Any) -> bytes:
-    import io
-
-    buf = io.BytesIO()
-    torch.save(obj, buf)
-    return buf.getvalue()
 
 
 def _progress_bar(config: RunConfig, initial: int, enabled: bool) -> Any:
