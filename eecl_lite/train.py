@@ -40,7 +40,7 @@ from eecl_lite.config import ConfigError, RunConfig
 from eecl_lite.envs import episode_seed, make_env
 from eecl_lite.replay_buffer import ReplayBuffer
 from eecl_lite.td3 import TD3
-from eecl_lite.video import save_policy_fp16
+from eecl_lite.video import save_policy
 
 __all__ = [
     "train", "evaluate", "episode_seed", "EVAL_COLUMNS", "EVAL_EPISODE_COLUMNS", "EPISODE_COLUMNS", "AUTHORS_SECOND_MODULE",
@@ -393,7 +393,7 @@ class _Run:
         self._write_logs()
         (self.run_dir / rf.PROGRESS).unlink(missing_ok=True)  # result.json below says it all
         rf.atomic_write(self.run_dir / "policy.pt", lambda fh: torch.save(self.agent.actor.state_dict(), fh))
-        save_policy_fp16(self.agent.actor, self.run_dir)  # small enough to commit: videos without retraining
+        save_policy(self.agent.actor, self.run_dir)  # small enough to commit: videos without retraining
         last = self.evals[-1]
         rf.write_json(self.run_dir / rf.RESULT, {
             "run_id": self.config.run_id(), "steps": self.t, "episodes": self.episode,

@@ -1,8 +1,10 @@
 """Videos of learned policies: roll a finished run's policy out offscreen and save the frames.
 
-A finished run keeps its policy twice: ``policy.pt`` (float32, local, not committed) and
-``policy.npz`` (float16, about 0.3 MB, committed), so a video can be rendered again on any clone
-without retraining. ``load_policy`` prefers the exact float32 weights and says which it used.
+A finished run keeps its policy twice: ``policy.pt`` (local, not committed) and ``policy.npz``
+(float32, compressed, about 0.5 MB, committed), so a video can be rendered again on any clone
+without retraining, and its episode replays the logged evaluation exactly. (Runs that finished
+before the study's seed 2 committed float16 copies, about 0.3 MB, whose replays drift; the
+pilot's were rewritten from their ``policy.pt``.) ``load_policy`` says which file it used.
 
 A run still training has a policy at each checkpoint. ``save_checkpoint_policy`` copies the
 actor of the checkpoint at a given step into ``policy-<step>.npz`` (float32, compressed, about
@@ -23,29 +25,29 @@ from eecl_lite.config import RunConfig
 from eecl_lite.envs import episode_seed, make_env, render_frame
 from eecl_lite.td3 import Actor
 
-__all__ = ["save_policy_fp16", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "gif_bytes", "frame_strip", "POLICY_FP16"]
+__all__ = ["save_policy", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "gif_bytes", "frame_strip", "POLICY"]
 
-POLICY_FP16 = "policy.npz"
+POLICY = "policy.npz"
 
 
 def policy_file(step: int | None) -> str:
     """``policy.npz`` for a finished run's final policy, ``policy-<step>.npz`` for a checkpoint's."""
-    return POLICY_FP16 if step is None else f"policy-{int(step)}.npz"
+    return POLICY if step is None else f"policy-{int(step)}.npz"
 
 
-def _save_npz(state: dict[str, torch.Tensor], path: Path, dtype: type = np.float16) -> Path:
+def _save_npz(state: dict[str, torch.Tensor], path: Path) -> Path:
+    """The actor's weights, float32 (not rounded: a replay is then the logged episode), compressed."""
     import io
 
     buf = io.BytesIO()
-    np.savez_compressed(buf, **{k: v.detach().numpy().astype(dtype if k.startswith("net.") else np.float32)
-                                for k, v in state.items()})  # fmt: skip
+    np.savez_compressed(buf, **{k: v.detach().numpy().astype(np.float32) for k, v in state.items()})
     rf.atomic_write(path, buf.getvalue())
     return path
 
 
-def save_policy_fp16(actor: Actor, run_dir: Path) -> None:
-    """The actor's weights in float16, compressed, beside the run's logs."""
-    _save_npz(actor.state_dict(), run_dir / POLICY_FP16)
+def save_policy(actor: Actor, run_dir: Path) -> Path:
+    """A finished run's final policy, ``policy.npz``, beside its logs (small enough to commit)."""
+    return _save_npz(actor.state_dict(), run_dir / POLICY)
 
 
 def save_checkpoint_policy(run_dir: Path, step: int, checkpoint_root: str | Path | None = None) -> Path:
@@ -59,26 +61,25 @@ def save_checkpoint_policy(run_dir: Path, step: int, checkpoint_root: str | Path
     state = torch.load(path, weights_only=False, map_location="cpu")
     if int(state["t"]) != int(step):
         raise ValueError(f"{path} holds step {state['t']}, not {step}")
-    # float32 (~0.5 MB compressed): the video's episode then replays the logged evaluation exactly
-    return _save_npz(state["agent"]["actor"], run_dir / policy_file(step), np.float32)
+    return _save_npz(state["agent"]["actor"], run_dir / policy_file(step))
 
 
 def load_policy(run_dir: Path, step: int | None = None) -> tuple[Actor, RunConfig, str]:
     """The run's actor, its config, and which file it came from.
 
-    Without ``step``: the final policy (float32 ``policy.pt`` if present, else the float16 copy).
+    Without ``step``: the final policy (``policy.pt`` if present, else the committed ``policy.npz``).
     With ``step``: the checkpoint's policy saved by ``save_checkpoint_policy``.
     """
     config = RunConfig.from_dict(json.loads((run_dir / rf.CONFIG).read_text())["config"])
-    exact, fp16 = run_dir / "policy.pt", run_dir / policy_file(step)
+    exact, committed = run_dir / "policy.pt", run_dir / policy_file(step)
     if step is None and exact.exists():
         source, state = exact, torch.load(exact, weights_only=True)
-    elif fp16.exists():  # float16 (final) or float32 (checkpoint) weights
-        with np.load(fp16) as arrays:
-            source, state = fp16, {k: torch.as_tensor(arrays[k].astype(np.float32)) for k in arrays.files}
+    elif committed.exists():  # float32, or float16 in a run that finished before the change to float32
+        with np.load(committed) as arrays:
+            source, state = committed, {k: torch.as_tensor(arrays[k].astype(np.float32)) for k in arrays.files}
     else:
         hint = "save_checkpoint_policy writes it" if step is not None else "the run has not finished"
-        raise FileNotFoundError(f"{run_dir.name}: no {fp16.name} ({hint})")
+        raise FileNotFoundError(f"{run_dir.name}: no {committed.name} ({hint})")
     # The sizes and bounds are in the weights themselves (first and last layer, the tanh's scale
     # and bias), so no environment is built to read them.
     weights = [k for k in state if k.startswith("net.") and k.endswith(".weight")]
