@@ -466,7 +466,6 @@ def _npy_bytes(array: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-
 def _progress_bar(config: RunConfig, initial: int, enabled: bool) -> Any:
     if not enabled:
         return None
