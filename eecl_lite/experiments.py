@@ -118,7 +118,7 @@ def base_config(profile: str) -> RunConfig:
     p = _profile(profile)
     # every Profile field a run config has (its own or its TD3 part's) passes through by name
     names = {f.name for f in dataclasses.fields(RunConfig)} | {f.name for f in dataclasses.fields(TD3Config)}
-    fields = {f.name: getattr(p, f.name) for f in dataclasses.fields(Profile)}
+    fields = {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
     if set(fields) - names != _SWEEP_FIELDS:  # a misspelt field would otherwise drop out silently
         raise TypeError(f"Profile fields neither in RunConfig nor the sweep's: {sorted(set(fields) - names - _SWEEP_FIELDS)}")
     return RunConfig(env="Lift").replace(**{k: v for k, v in fields.items() if k in names})

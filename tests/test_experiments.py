@@ -38,3 +38,15 @@ def test_decay_grid_halves_the_papers_half_life_as_stated():
     half_life = lambda g: math.log(0.5) / math.log(g)  # noqa: E731
     lives = [half_life(g) / half_life(0.997) for g in experiments.DECAY_GRID]
     assert lives == pytest.approx([1 / 3, 1, 6], rel=1e-3)
+
+
+def test_a_profile_field_no_run_config_has_is_refused_by_name(monkeypatch):
+    """base_config passes Profile fields to RunConfig by name, so a misspelt one would otherwise
+    drop out of every run silently."""
+    import dataclasses
+
+    Misspelt = dataclasses.make_dataclass("Misspelt", [("eval_episode", int, dataclasses.field(default=3))], bases=(experiments.Profile,), frozen=True)
+    monkeypatch.setitem(experiments.PROFILES, "misspelt", Misspelt(**dataclasses.asdict(experiments.PROFILES["smoke"])))
+    with pytest.raises(TypeError, match="eval_episode"):
+        experiments.base_config("misspelt")
+    assert experiments.base_config("smoke").td3.start_steps == experiments.PROFILES["smoke"].start_steps  # a TD3 field passes too
