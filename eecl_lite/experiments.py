@@ -113,6 +113,10 @@ def _profile(name: str) -> Profile:
     return PROFILES[name]
 
 
+#: The Profile fields that shape the sweep rather than a run.
+_SWEEP_FIELDS = {"seeds", "ablation_steps", "milestone"}
+
+
 def base_config(profile: str) -> RunConfig:
     """Panda Lift, dense reward, with the profile's budget and the paper's hyperparameters."""
     p = _profile(profile)
@@ -122,10 +126,6 @@ def base_config(profile: str) -> RunConfig:
     if set(fields) - names != _SWEEP_FIELDS:  # a misspelt field would otherwise drop out silently
         raise TypeError(f"Profile fields neither in RunConfig nor the sweep's: {sorted(set(fields) - names - _SWEEP_FIELDS)}")
     return RunConfig(env="Lift").replace(**{k: v for k, v in fields.items() if k in names})
-
-
-#: The Profile fields that shape the sweep rather than a run.
-_SWEEP_FIELDS = {"seeds", "ablation_steps", "milestone"}
 
 
 def _seeds(profile: str, seeds: tuple[int, ...] | list[int] | None) -> tuple[int, ...]:
