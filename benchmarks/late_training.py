@@ -37,7 +37,6 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import copy  # noqa: E402
 import json  # noqa: E402
-import re  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -52,39 +51,62 @@ TINY = torch.finfo(torch.float32).tiny
 
 def newest_td3_checkpoint() -> Path | None:
     """The highest-step checkpoint of any study TD3 run on this machine, or None."""
-    from eecl_lite.checkpoints import checkpoint_dir
+    from eecl_lite.checkpoints import _files, checkpoint_dir
 
     store = REPO / "data" / "runs"
-    found = []
-    for run in store.glob("Lift-td3-s*"):
-        for path in checkpoint_dir(store, run.name).glob("checkpoint-*.pt"):
-            found.append((int(re.search(r"checkpoint-(\d+)\.pt", path.name).group(1)), path))
+    found = [(int(path.stem.removeprefix("checkpoint-")), path) for run in store.glob("Lift-td3-s*") for path in _files(checkpoint_dir(store, run.name))]
     return max(found)[1] if found else None
 
 
-def subnormal_census(agent) -> list[dict]:
-    """Subnormal values per group of tensors: parameters, target networks, Adam's two moments."""
+def is_subnormal(t: torch.Tensor) -> torch.Tensor:
+    return (t != 0) & (t.abs() < TINY)
+
+
+def subnormal_census(agent, dead: dict[str, list[torch.Tensor]]) -> list[dict]:
+    """Subnormal values per group of tensors (parameters, target networks, Adam's two moments),
+    and how many of the moments' subnormals belong to a dead unit: its row of the weight and its
+    bias entry in the layer that feeds it, its column of the weight in the layer it feeds.
+    ``dead`` maps each network to the boolean dead-unit mask of each hidden layer."""
     groups: dict[str, list[torch.Tensor]] = {
         "parameters (actor and critics)": [*agent.actor.parameters(), *agent.critic.parameters()],
         "target networks": [*agent.actor_target.parameters(), *agent.critic_target.parameters()],
     }
+    linears = {"actor": agent.actor.net, "critic 1": agent.critic.q1_net, "critic 2": agent.critic.q2_net}
+    owned: dict[int, torch.Tensor] = {}  # id(parameter) -> mask of its entries that belong to dead units
+    for name, net in linears.items():
+        layers = [m for m in net if isinstance(m, torch.nn.Linear)]
+        for l, mask in enumerate(dead[name]):
+            into, out_of = layers[l], layers[l + 1]
+            for param, entries in ((into.weight, mask[:, None].expand_as(into.weight)), (into.bias, mask),
+                                   (out_of.weight, mask[None, :].expand_as(out_of.weight))):
+                owned[id(param)] = owned.get(id(param), torch.zeros_like(param, dtype=torch.bool)) | entries
+    rows = []
     for name, opt in (("actor", agent.actor_optimizer), ("critic", agent.critic_optimizer)):
         for moment in ("exp_avg", "exp_avg_sq"):
-            groups[f"{name} Adam {moment}"] = [s[moment] for s in opt.state.values()]
-    rows = []
+            groups[f"{name} Adam {moment}"] = [opt.state[p][moment] for g in opt.param_groups for p in g["params"]]
+            in_dead = sum(int((is_subnormal(opt.state[p][moment]) & owned.get(id(p), torch.zeros_like(p, dtype=torch.bool))).sum())
+                          for g in opt.param_groups for p in g["params"])
+            rows.append((f"{name} Adam {moment}", in_dead))
+    in_dead_units = dict(rows)
+    out = []
     for name, tensors in groups.items():
         flat = torch.cat([t.detach().reshape(-1) for t in tensors])
-        rows.append({"tensors": name, "values": flat.numel(), "subnormal": int(((flat != 0) & (flat.abs() < TINY)).sum()), "zero": int((flat == 0).sum())})
-    return rows
+        row = {"tensors": name, "values": flat.numel(), "subnormal": int(is_subnormal(flat).sum()), "zero": int((flat == 0).sum())}
+        if name in in_dead_units:
+            row["subnormal in dead units' weights"] = in_dead_units[name]
+        out.append(row)
+    return out
 
 
-def stuck_moments(steps: int = 5000) -> dict[str, int]:
-    """The largest subnormal Adam moment, in units of the smallest subnormal (2^-149), that a zero
-    gradient leaves unchanged: torch's fused AdamW with the study's settings, run from moments of
-    1 to 2000 units for ``steps`` zero-gradient steps. A moment at or below it never reaches zero."""
+def stuck_moments(lr: float, weight_decay: float, betas: tuple[float, float], eps: float, steps: int = 5000) -> dict[str, object]:
+    """Where a zero gradient stops shrinking Adam's moments: torch's fused AdamW with the run's
+    own hyperparameters, run for ``steps`` zero-gradient steps from moments of 1 to 2000 units of
+    the smallest subnormal (2^-149). Returns, per moment, the largest start that stays unchanged,
+    whether every smaller start stays unchanged too, whether any start reached zero, and the
+    largest value any start ends at (larger starts shrink onto a non-zero value as well)."""
     units = torch.arange(1, 2001, dtype=torch.float64)
     p = torch.nn.Parameter(torch.ones(len(units)))
-    opt = torch.optim.AdamW([p], lr=1e-3, weight_decay=0.005, fused=True)
+    opt = torch.optim.AdamW([p], lr=lr, weight_decay=weight_decay, betas=betas, eps=eps, fused=True)
     p.grad = torch.zeros_like(p)
     opt.step()  # creates the moments
     start = (units * 2.0**-149).float()
@@ -93,23 +115,33 @@ def stuck_moments(steps: int = 5000) -> dict[str, int]:
     for _ in range(steps):
         p.grad = torch.zeros_like(p)
         opt.step()
-    return {name: int((units * (opt.state[p][name] == start)).max()) for name in ("exp_avg", "exp_avg_sq")}
+    out: dict[str, object] = {}
+    for name in ("exp_avg", "exp_avg_sq"):
+        end = opt.state[p][name]
+        unchanged = end == start
+        k = int((units * unchanged).max())
+        out[name] = {"largest unchanged (units)": k, "every smaller start unchanged": bool(unchanged[:k].all()),
+                     "any reached zero": bool((end == 0).any()), "largest end value (units)": float(end.double().max() / 2.0**-149)}
+    return out
 
 
-def dead_units(agent, states: torch.Tensor, actions: torch.Tensor) -> list[dict]:
-    """ReLU units that output zero for every one of ``states`` (and the buffer's actions, for the critics)."""
-    rows = []
-    nets = {"actor": (agent.actor.net, states), "critic 1": (agent.critic.q1_net, torch.cat([states, actions], 1)), "critic 2": (agent.critic.q2_net, torch.cat([states, actions], 1))}
+def dead_units(agent, states: torch.Tensor, actions: torch.Tensor) -> tuple[list[dict], dict[str, list[torch.Tensor]]]:
+    """ReLU units that output zero for every one of ``states`` (and the buffer's actions, for the
+    critics): a row per hidden layer, and the boolean masks per network."""
+    rows, masks = [], {}
+    sa = torch.cat([states, actions], 1)
+    nets = {"actor": (agent.actor.net, states), "critic 1": (agent.critic.q1_net, sa), "critic 2": (agent.critic.q2_net, sa)}
     with torch.no_grad():
         for name, (net, x) in nets.items():
-            layer = 0
+            masks[name] = []
             for module in net:
                 x = module(x)
                 if isinstance(module, torch.nn.ReLU):
-                    layer += 1
-                    dead = int((x.amax(0) == 0).sum())
-                    rows.append({"network": name, "hidden layer": layer, "units": x.shape[1], "dead": dead, "dead fraction": dead / x.shape[1]})
-    return rows
+                    mask = x.amax(0) == 0
+                    masks[name].append(mask)
+                    dead = int(mask.sum())
+                    rows.append({"network": name, "hidden layer": len(masks[name]), "units": x.shape[1], "dead": dead, "dead fraction": dead / x.shape[1]})
+    return rows, masks
 
 
 def main() -> None:
@@ -131,13 +163,17 @@ def main() -> None:
         return
     if not path.is_file():
         raise SystemExit(f"--checkpoint {path}: no such file")
-    state = torch.load(path, weights_only=False, map_location="cpu")
+    started = provenance()  # when this measurement began, and on what code
     run_dir = REPO / "data" / "runs" / path.parent.name
-    config = RunConfig.from_dict(json.loads((run_dir / "config.json").read_text())["config"]) if (run_dir / "config.json").exists() else None
+    if not (run_dir / "config.json").is_file():  # without it every hyperparameter would silently be a default
+        raise SystemExit(f"{run_dir / 'config.json'}: missing; the checkpoint's run must be in data/runs")
+    config = RunConfig.from_dict(json.loads((run_dir / "config.json").read_text())["config"])
+    state = torch.load(path, weights_only=False, map_location="cpu")
     buf = state["buffer"]
     state_dim, action_dim = buf["state"].shape[1], buf["action"].shape[1]
-    td3_config = config.td3 if config is not None else None
-    low, high = -np.ones(action_dim, np.float32), np.ones(action_dim, np.float32)  # Lift's bounds
+    td3_config = config.td3
+    actor = state["agent"]["actor"]  # the action bounds the run used: bias -/+ scale
+    low, high = (actor["bias"] - actor["scale"]).numpy(), (actor["bias"] + actor["scale"]).numpy()
 
     replay = ReplayBuffer(state_dim, action_dim, int(buf["size"]))
     replay.load_state_dict(buf)
@@ -147,6 +183,10 @@ def main() -> None:
     fresh = TD3(state_dim, low, high, td3_config)
     rng = np.random.default_rng(0)
     batches = [replay.sample(late.config.batch_size, rng) for _ in range(args.updates)]
+
+    if not torch.set_flush_denormal(True):  # else the flush variants would time the exact path
+        raise SystemExit("this CPU does not support flushing subnormals to zero (torch.set_flush_denormal)")
+    torch.set_flush_denormal(False)
 
     def flushed(step):  # an optimiser step with subnormals flushed to zero, and only it
         def call(*a, **k):
@@ -186,15 +226,23 @@ def main() -> None:
         "update, late agent, flush-to-zero in the optimiser steps only": (late, "optimiser steps"),
     }
     times: dict[str, list[float]] = {k: [] for k in variants}
-    finals: dict[str, dict[str, list[torch.Tensor]]] = {}
+    finals: dict[str, list[dict[str, list[torch.Tensor]]]] = {k: [] for k in variants}
     for _ in range(args.rounds):
         for name, (source, flush) in variants.items():
             ms, state_after = timed(source, flush)
             times[name].append(ms)
-            finals[name] = state_after
+            finals[name].append(state_after)
+
+    def equal(a: list[torch.Tensor], b: list[torch.Tensor]) -> bool:
+        return all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+
+    # every round starts from the same state, so each variant must end every round the same way
+    for name, ends in finals.items():
+        if not all(equal(ends[0][part], e[part]) for e in ends[1:] for part in ("parameters", "moments")):
+            raise SystemExit(f"{name}: the rounds ended in different states; the comparison would be meaningless")
 
     def same(name: str, part: str) -> bool:
-        return all(torch.equal(a, b) for a, b in zip(finals["update, late agent"][part], finals[name][part]))
+        return equal(finals["update, late agent"][0][part], finals[name][0][part])
 
     identical = {name: {part: same(name, part) for part in ("parameters", "moments")} for name in variants if "flush" in name}
 
@@ -209,10 +257,15 @@ def main() -> None:
             for batch in batches:
                 agent.update(batch)
         self_ms = {e.key: e.self_cpu_time_total / 1e3 / len(batches) for e in prof.key_averages()}
-        kernels.append({"figure": name, "critic AdamW kernel ms": self_ms.get("aten::_fused_adamw_", 0.0),
-                        "actor Adam kernel ms": self_ms.get("aten::_fused_adam_", 0.0), "all ops ms": sum(self_ms.values())})
+        ops = {"critic AdamW kernel ms": "aten::_fused_adamw_", "actor Adam kernel ms": "aten::_fused_adam_", "addmm ms": "aten::addmm", "mm ms": "aten::mm"}
+        missing = [op for op in ops.values() if op not in self_ms]
+        if missing:
+            raise SystemExit(f"the profiler shows no {missing}: torch's kernel names changed, update this script")
+        kernels.append({"figure": name, **{k: self_ms[op] for k, op in ops.items()}, "all ops ms": sum(self_ms.values())})
     sample = replay.sample(1024, np.random.default_rng(1))
-    census, dead = subnormal_census(late), dead_units(late, sample.state, sample.action)
+    dead, masks = dead_units(late, sample.state, sample.action)
+    census = subnormal_census(late, masks)
+    group = late.critic_optimizer.param_groups[0]
     medians = {k: statistics.median(v) for k, v in times.items()}
     rows = [{"figure": k, "ms_per_update": medians[k], "rounds_ms": " ".join(f"{x:.2f}" for x in v)} for k, v in times.items()]
     RESULTS.mkdir(exist_ok=True)
@@ -220,7 +273,7 @@ def main() -> None:
 
     pd.DataFrame(rows).to_csv(RESULTS / "late_training.csv", index=False)
     out = {
-        **provenance(),
+        **started,
         "checkpoint": f"{path.parent.name}/{path.name}",
         "step": int(state["t"]),
         "updates_per_round": args.updates,
@@ -230,7 +283,7 @@ def main() -> None:
         "flush_to_zero_saves": {k: 1 - medians[k] / medians["update, late agent"] for k in identical},
         "same_as_exact_after_all_updates": identical,
         "optimiser_kernels_per_update": kernels,
-        "stuck_moment_units": stuck_moments(),
+        "stuck_moment_units": stuck_moments(group["lr"], group["weight_decay"], tuple(group["betas"]), group["eps"]),
         "subnormals": census,
         "dead_units": dead,
     }
@@ -239,8 +292,8 @@ def main() -> None:
     print(pd.DataFrame(kernels).to_string(index=False))
     print(pd.DataFrame(census).to_string(index=False))
     print(pd.DataFrame(dead).to_string(index=False))
-    print(f"step {out['step']:,}: late agent / fresh agent {out['late_over_fresh']:.2f}x; a zero gradient leaves Adam's moments "
-          f"unchanged at or below {out['stuck_moment_units']} units of 2^-149")
+    print(f"step {out['step']:,}: late agent / fresh agent {out['late_over_fresh']:.2f}x")
+    print(f"a zero gradient and the critic's AdamW: {out['stuck_moment_units']}")
     for name, parts in identical.items():
         print(f"{name}: saves {out['flush_to_zero_saves'][name]:.0%}; after {args.updates} updates, the same as exact in "
               + ", ".join(f"{part}: {'yes' if ok else 'NO'}" for part, ok in parts.items()))
