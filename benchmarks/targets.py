@@ -87,7 +87,7 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
     late = _read(results, "late_training.json")
     if late is not None:
         ms = late["median_ms"]
-        rows.append((f"one TD3 update late in a study run (step {late['step']:,}) against a fresh agent: why the sweep runs slower",
+        rows.append((f"one TD3 update late in a study run (step {late['step']:,}) against a fresh agent of the same shape",
                      f"{ms['update, late agent']:.2f} against {ms['update, fresh agent']:.2f} ms ({late['late_over_fresh']:.2f}×); "
                      "subnormal Adam moments of dead units", None))
     return pd.DataFrame(rows, columns=["target", "measured", "met"])
