@@ -8,9 +8,10 @@ process on one thread, times in interleaved rounds:
 * ``update, late agent`` -- the checkpoint's agent, exact arithmetic (what the sweep runs);
 * ``update, late agent, flush-to-zero ...`` -- the same with subnormal inputs and results
   flushed to zero (``torch.set_flush_denormal``), in the whole update or in the optimiser steps
-  only. Flushing changes the numbers Adam keeps (its moments), so it is a measurement of what
-  subnormals cost, not an option the default path can take; the script compares the parameters
-  and the moments after the timed updates with the exact path's and prints which stayed equal.
+  only (the latter is the opt-in ``TD3Config(arithmetic="flush-subnormals")``). Flushing changes
+  the numbers Adam keeps (its moments), so the default path cannot take it; the script compares
+  the parameters and the moments after the timed updates with the exact path's and prints which
+  stayed equal.
 
 It also counts, per tensor, the subnormal values (non-zero, smaller than float32's smallest
 normal, 1.18e-38) and the dead ReLU units (zero for every state of 1024 drawn from the buffer).
@@ -36,6 +37,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import copy  # noqa: E402
+import dataclasses  # noqa: E402
 import json  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
@@ -188,24 +190,13 @@ def main() -> None:
         raise SystemExit("this CPU does not support flushing subnormals to zero (torch.set_flush_denormal)")
     torch.set_flush_denormal(False)
 
-    def flushed(step):  # an optimiser step with subnormals flushed to zero, and only it
-        def call(*a, **k):
-            torch.set_flush_denormal(True)
-            try:
-                return step(*a, **k)
-            finally:
-                torch.set_flush_denormal(False)
-
-        return call
-
     def timed(source, flush: str) -> tuple[float, dict[str, list[torch.Tensor]]]:
-        agent = TD3(state_dim, low, high, td3_config)
+        # the opt-in flushes in the optimiser steps only (TD3Config.arithmetic="flush-subnormals")
+        arithmetic = "flush-subnormals" if flush == "optimiser steps" else td3_config.arithmetic
+        agent = TD3(state_dim, low, high, dataclasses.replace(td3_config, arithmetic=arithmetic))
         # a deep copy: Optimizer.load_state_dict keeps the given moment tensors, so updating the
         # copy would otherwise change the source's moments and the next round's starting state
         agent.load_state_dict(copy.deepcopy(source.state_dict()))
-        if flush == "optimiser steps":
-            for opt in (agent.actor_optimizer, agent.critic_optimizer):
-                opt.step = flushed(opt.step)
         torch.manual_seed(0)  # the target-policy noise: the same in every variant
         torch.set_flush_denormal(flush == "whole update")
         try:
@@ -223,7 +214,7 @@ def main() -> None:
         "update, fresh agent": (fresh, "no"),
         "update, late agent": (late, "no"),
         "update, late agent, flush-to-zero in the whole update": (late, "whole update"),
-        "update, late agent, flush-to-zero in the optimiser steps only": (late, "optimiser steps"),
+        "update, late agent, flush-to-zero in the optimiser steps only (the opt-in arithmetic='flush-subnormals')": (late, "optimiser steps"),
     }
     times: dict[str, list[float]] = {k: [] for k in variants}
     finals: dict[str, list[dict[str, list[torch.Tensor]]]] = {k: [] for k in variants}
@@ -250,18 +241,23 @@ def main() -> None:
     from torch.profiler import ProfilerActivity, profile
 
     kernels = []
-    for name, (source, _) in list(variants.items())[:2]:  # fresh and late, exact
-        agent = TD3(state_dim, low, high, td3_config)
-        agent.load_state_dict(copy.deepcopy(source.state_dict()))
-        with profile(activities=[ProfilerActivity.CPU]) as prof:
-            for batch in batches:
-                agent.update(batch)
-        self_ms = {e.key: e.self_cpu_time_total / 1e3 / len(batches) for e in prof.key_averages()}
-        ops = {"critic AdamW kernel ms": "aten::_fused_adamw_", "actor Adam kernel ms": "aten::_fused_adam_", "addmm ms": "aten::addmm", "mm ms": "aten::mm"}
-        missing = [op for op in ops.values() if op not in self_ms]
-        if missing:
-            raise SystemExit(f"the profiler shows no {missing}: torch's kernel names changed, update this script")
-        kernels.append({"figure": name, **{k: self_ms[op] for k, op in ops.items()}, "all ops ms": sum(self_ms.values())})
+    profiled: dict[str, list[dict[str, float]]] = {name: [] for name in list(variants)[:2]}  # fresh and late, exact
+    ops = {"critic AdamW kernel ms": "aten::_fused_adamw_", "actor Adam kernel ms": "aten::_fused_adam_", "addmm ms": "aten::addmm", "mm ms": "aten::mm"}
+    for _ in range(3):  # interleaved rounds, medians kept: one profiled pass is at the mercy of the host's drift
+        for name in profiled:
+            source = variants[name][0]
+            agent = TD3(state_dim, low, high, td3_config)
+            agent.load_state_dict(copy.deepcopy(source.state_dict()))
+            with profile(activities=[ProfilerActivity.CPU]) as prof:
+                for batch in batches:
+                    agent.update(batch)
+            self_ms = {e.key: e.self_cpu_time_total / 1e3 / len(batches) for e in prof.key_averages()}
+            missing = [op for op in ops.values() if op not in self_ms]
+            if missing:
+                raise SystemExit(f"the profiler shows no {missing}: torch's kernel names changed, update this script")
+            profiled[name].append({**{k: self_ms[op] for k, op in ops.items()}, "all ops ms": sum(self_ms.values())})
+    for name, passes in profiled.items():
+        kernels.append({"figure": name, **{k: statistics.median(p[k] for p in passes) for k in passes[0]}})
     sample = replay.sample(1024, np.random.default_rng(1))
     dead, masks = dead_units(late, sample.state, sample.action)
     census = subnormal_census(late, masks)

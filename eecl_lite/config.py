@@ -27,11 +27,13 @@ METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
 OBSERVATION_SETS = ("robosuite-1.5.2", "robosuite-1.4.0")
 #: How a Lift step is computed; both give the same numbers bit for bit (``eecl_lite.fast_lift``).
 ENV_BACKENDS = ("fast", "robosuite")
-#: How a TD3 update does its arithmetic: "exact" (float32, the default; every committed run) or
-#: "bf16-autocast" (opt-in: forward and backward passes of the update in bfloat16 under
-#: torch.autocast, weights and optimiser state in float32; changes the rounding, so it is part of a
-#: run's identity). Acting and evaluation stay in float32 either way.
-ARITHMETICS = ("exact", "bf16-autocast")
+#: How a TD3 update does its arithmetic: "exact" (float32, the default; every committed run), or
+#: one of two opt-ins, which change the numbers and so are part of a run's identity:
+#: "bf16-autocast" runs the update's forward and backward passes in bfloat16 under torch.autocast
+#: (weights and optimiser state in float32); "flush-subnormals" runs the optimiser steps with
+#: subnormal numbers flushed to zero, which late in a long run saves the time Adam spends on the
+#: moments of dead units (benchmarks/late_training.py). Acting and evaluation stay exact float32.
+ARITHMETICS = ("exact", "bf16-autocast", "flush-subnormals")
 
 
 class ConfigError(ValueError):
@@ -69,7 +71,7 @@ class TD3Config:
     expl_noise: float = 0.1
     """Std of the Gaussian exploration noise, as a fraction of the action half-range."""
     arithmetic: str = "exact"
-    """The update's arithmetic: exact (float32) or bf16-autocast (opt-in, faster, other rounding; see ARITHMETICS)."""
+    """The update's arithmetic: exact (float32), or opt-in bf16-autocast or flush-subnormals (faster, other numbers; see ARITHMETICS)."""
 
     def __post_init__(self) -> None:
         sizes = self.hidden_sizes

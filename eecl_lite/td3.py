@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import functools
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -31,7 +32,7 @@ from torch import nn
 from eecl_lite.config import TD3Config
 from eecl_lite.replay_buffer import Batch
 
-__all__ = ["Actor", "Critic", "TD3"]
+__all__ = ["Actor", "Critic", "TD3", "flushed_subnormals"]
 
 
 def mlp(sizes: list[int]) -> nn.Sequential:
@@ -42,6 +43,22 @@ def mlp(sizes: list[int]) -> nn.Sequential:
         if i < len(sizes) - 2:
             layers.append(nn.ReLU())
     return nn.Sequential(*layers)
+
+
+@contextlib.contextmanager
+def flushed_subnormals() -> Iterator[None]:
+    """Subnormal numbers flushed to zero inside the block, and only there.
+
+    A dead ReLU unit's weights get zero gradients, and Adam's moments for them shrink into the
+    subnormal range, where the rounding stops shrinking them; this CPU computes on subnormals
+    slowly. The mode is the thread's, shared with numpy and MuJoCo, so it is restored on exit.
+    """
+    if not torch.set_flush_denormal(True):
+        raise RuntimeError("arithmetic='flush-subnormals': this CPU cannot flush subnormal numbers to zero")
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
 
 
 class Actor(nn.Module):
@@ -111,10 +128,12 @@ class TD3:
         self._soft_pairs = [(list(target.parameters()), list(net.parameters())) for net, target in ((self.critic, self.critic_target), (self.actor, self.actor_target))]
         self._half_range = torch.as_tensor((high - low) / 2)
         self._low, self._high = torch.as_tensor(low), torch.as_tensor(high)
-        # The opt-in arithmetic: the update's passes in bfloat16 (this CPU's AMX units), the weights
-        # and Adam's moments in float32. The exact path enters no autocast context at all.
+        # The opt-in arithmetics. bf16-autocast: the update's passes in bfloat16 (this CPU's AMX
+        # units), the weights and Adam's moments in float32. flush-subnormals: the optimiser steps
+        # with subnormal numbers flushed to zero. The exact path enters neither context.
         bf16 = cfg.arithmetic == "bf16-autocast"
         self._arithmetic = functools.partial(torch.autocast, "cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext
+        self._optimiser_arithmetic = flushed_subnormals if cfg.arithmetic == "flush-subnormals" else contextlib.nullcontext
 
     # -- acting -------------------------------------------------------------------------
     @torch.no_grad()
@@ -160,7 +179,8 @@ class TD3:
             loss_q = self.critic_loss(batch, target_q)
         self.critic_optimizer.zero_grad(set_to_none=True)
         loss_q.backward()
-        self.critic_optimizer.step()
+        with self._optimiser_arithmetic():
+            self.critic_optimizer.step()
 
         # Delayed policy updates
         if self.total_it % self.config.policy_freq != 0:
@@ -171,7 +191,8 @@ class TD3:
         # Gradients for phi only: the critic's weight gradients from this loss would be discarded
         # (the critic's next step zeroes them first), so they are not computed.
         loss_pi.backward(inputs=self._actor_params)
-        self.actor_optimizer.step()
+        with self._optimiser_arithmetic():
+            self.actor_optimizer.step()
         self.soft_update()
         return {"critic_loss": loss_q.detach().item(), "actor_loss": loss_pi.detach().item()}
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from eecl_lite import TD3, TD3Config
+from eecl_lite import TD3, RunConfig, TD3Config
 from eecl_lite.replay_buffer import Batch
 
 LOW, HIGH = np.array([-2.0, -1.0], dtype=np.float32), np.array([2.0, 3.0], dtype=np.float32)
@@ -180,3 +180,58 @@ def test_bf16_autocast_is_opt_in_and_runs_the_update_in_bfloat16():
     assert torch.nn.functional.cosine_similarity(step["exact"], step["bf16"], dim=0) > 0.9  # the same direction
     with pytest.raises(ValueError, match="arithmetic"):
         TD3Config(arithmetic="fp8")
+
+
+def _with_subnormal_moments(arithmetic: str) -> TD3:
+    """An agent after one update whose optimisers' moments were then set to a few units of the
+    smallest subnormal, as a dead unit's end up (benchmarks/late_training.py)."""
+    torch.manual_seed(0)
+    agent = TD3(3, LOW, HIGH, TD3Config(hidden_sizes=(16, 16), policy_freq=1, arithmetic=arithmetic))
+    agent.update(tiny_batch())
+    for opt in (agent.actor_optimizer, agent.critic_optimizer):
+        for state in opt.state.values():
+            state["exp_avg"].fill_(3 * 2.0**-149)
+            state["exp_avg_sq"].fill_(300 * 2.0**-149)
+    return agent
+
+
+def _moments(agent: TD3) -> list[torch.Tensor]:
+    return [s[k] for opt in (agent.actor_optimizer, agent.critic_optimizer) for s in opt.state.values() for k in ("exp_avg", "exp_avg_sq")]
+
+
+def test_flush_subnormals_is_opt_in_and_flushes_only_inside_the_optimiser_steps():
+    """The exact path keeps subnormal Adam moments (a zero gradient leaves them where they are);
+    the opt-in flushes them to zero in its optimiser steps and leaves the thread's float mode as it
+    found it, so numpy and MuJoCo outside the update keep computing subnormals."""
+    exact, flushed = _with_subnormal_moments("exact"), _with_subnormal_moments("flush-subnormals")
+    for agent in (exact, flushed):
+        for p in [*agent.actor.parameters(), *agent.critic.parameters()]:
+            p.requires_grad_(False)  # no gradient at all: the moments can only decay
+        for opt in (agent.actor_optimizer, agent.critic_optimizer):
+            for group in opt.param_groups:
+                for p in group["params"]:
+                    p.grad = torch.zeros_like(p)
+            with agent._optimiser_arithmetic():
+                opt.step()
+    assert all(bool((m == m.flatten()[0]).all()) and m.flatten()[0] != 0 for m in _moments(exact))  # stuck, never zero
+    assert all(bool((m == 0).all()) for m in _moments(flushed))
+    tiny = np.float32(2.0**-140)
+    assert tiny * np.float32(0.5) != 0 and torch.tensor(2.0**-140) * 0.5 != 0  # the mode was restored
+
+
+def test_flush_subnormals_gives_the_exact_parameters_where_no_subnormal_arises():
+    """On a fresh agent no moment is subnormal, so the opt-in moves the networks exactly as the
+    default does; its runs still get their own run ids, since late in a run the moments differ."""
+    def trained(arithmetic):
+        torch.manual_seed(0)
+        agent = TD3(3, LOW, HIGH, TD3Config(hidden_sizes=(64, 64), arithmetic=arithmetic))
+        torch.manual_seed(1)
+        for _ in range(6):
+            agent.update(tiny_batch())
+        return agent
+
+    exact, flushed = trained("exact"), trained("flush-subnormals")
+    for name in ("actor", "critic", "actor_target", "critic_target"):
+        assert same(params(getattr(exact, name)), params(getattr(flushed, name))), name
+    base = RunConfig(env="Pendulum-v1", total_steps=100)
+    assert base.run_id != base.replace(arithmetic="flush-subnormals").run_id
