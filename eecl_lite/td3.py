@@ -51,7 +51,8 @@ def flushed_subnormals() -> Iterator[None]:
 
     A dead ReLU unit's weights get zero gradients, and Adam's moments for them shrink into the
     subnormal range, where the rounding stops shrinking them; this CPU computes on subnormals
-    slowly. The mode is the thread's, shared with numpy and MuJoCo, so it is restored on exit.
+    slowly. The mode is the thread's, shared with numpy and MuJoCo, so it is switched off again on
+    exit (torch offers no way to read it first; off is the process default).
     """
     if not torch.set_flush_denormal(True):
         raise RuntimeError("arithmetic='flush-subnormals': this CPU cannot flush subnormal numbers to zero")

@@ -201,8 +201,8 @@ def _moments(agent: TD3) -> list[torch.Tensor]:
 
 def test_flush_subnormals_is_opt_in_and_flushes_only_inside_the_optimiser_steps():
     """The exact path keeps subnormal Adam moments (a zero gradient leaves them where they are);
-    the opt-in flushes them to zero in its optimiser steps and leaves the thread's float mode as it
-    found it, so numpy and MuJoCo outside the update keep computing subnormals."""
+    the opt-in flushes them to zero in its optimiser steps and switches the thread's flush mode off
+    again, so numpy and MuJoCo outside the update keep computing subnormals."""
     exact, flushed = _with_subnormal_moments("exact"), _with_subnormal_moments("flush-subnormals")
     for agent in (exact, flushed):
         for p in [*agent.actor.parameters(), *agent.critic.parameters()]:
