@@ -36,6 +36,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import copy  # noqa: E402
 import dataclasses  # noqa: E402
 import json  # noqa: E402
@@ -157,6 +158,7 @@ def main() -> None:
     from eecl_lite import TD3, RunConfig
     from eecl_lite.replay_buffer import ReplayBuffer
     from eecl_lite.run_folder import provenance
+    from eecl_lite.td3 import flushed_subnormals
 
     path = args.checkpoint or newest_td3_checkpoint()
     if path is None:  # a fresh machine: keep the committed results rather than fail `make bench`
@@ -186,26 +188,23 @@ def main() -> None:
     rng = np.random.default_rng(0)
     batches = [replay.sample(late.config.batch_size, rng) for _ in range(args.updates)]
 
-    if not torch.set_flush_denormal(True):  # else the flush variants would time the exact path
-        raise SystemExit("this CPU does not support flushing subnormals to zero (torch.set_flush_denormal)")
-    torch.set_flush_denormal(False)
-
-    def timed(source, flush: str) -> tuple[float, dict[str, list[torch.Tensor]]]:
-        # the opt-in flushes in the optimiser steps only (TD3Config.arithmetic="flush-subnormals")
-        arithmetic = "flush-subnormals" if flush == "optimiser steps" else td3_config.arithmetic
+    def copy_of(source: TD3, arithmetic: str = td3_config.arithmetic) -> TD3:
         agent = TD3(state_dim, low, high, dataclasses.replace(td3_config, arithmetic=arithmetic))
         # a deep copy: Optimizer.load_state_dict keeps the given moment tensors, so updating the
         # copy would otherwise change the source's moments and the next round's starting state
         agent.load_state_dict(copy.deepcopy(source.state_dict()))
+        return agent
+
+    def timed(source: TD3, flush: str) -> tuple[float, dict[str, list[torch.Tensor]]]:
+        # the opt-in flushes in the optimiser steps only (TD3Config.arithmetic="flush-subnormals");
+        # either flush raises on a CPU that cannot, rather than timing the exact path unawares
+        agent = copy_of(source, "flush-subnormals" if flush == "optimiser steps" else td3_config.arithmetic)
         torch.manual_seed(0)  # the target-policy noise: the same in every variant
-        torch.set_flush_denormal(flush == "whole update")
-        try:
+        with flushed_subnormals() if flush == "whole update" else contextlib.nullcontext():
             start = time.perf_counter()
             for batch in batches:
                 agent.update(batch)
             ms = (time.perf_counter() - start) / len(batches) * 1e3
-        finally:
-            torch.set_flush_denormal(False)
         nets = [agent.actor, agent.critic, agent.actor_target, agent.critic_target]
         moments = [t for opt in (agent.actor_optimizer, agent.critic_optimizer) for st in opt.state.values() for t in (st["exp_avg"], st["exp_avg_sq"])]
         return ms, {"parameters": [p.detach().clone() for n in nets for p in n.parameters()], "moments": [m.clone() for m in moments]}
@@ -245,9 +244,7 @@ def main() -> None:
     ops = {"critic AdamW kernel ms": "aten::_fused_adamw_", "actor Adam kernel ms": "aten::_fused_adam_", "addmm ms": "aten::addmm", "mm ms": "aten::mm"}
     for _ in range(3):  # interleaved rounds, medians kept: one profiled pass is at the mercy of the host's drift
         for name in profiled:
-            source = variants[name][0]
-            agent = TD3(state_dim, low, high, td3_config)
-            agent.load_state_dict(copy.deepcopy(source.state_dict()))
+            agent = copy_of(variants[name][0])
             with profile(activities=[ProfilerActivity.CPU]) as prof:
                 for batch in batches:
                     agent.update(batch)
