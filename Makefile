@@ -29,7 +29,7 @@ help:
 	@echo "make book       build the book into _build/html from the committed results (sets up first)"
 	@echo "make test       unit tests + every chapter under nbval with the smoke profile"
 	@echo "make reproduce  re-run every chapter, training what data/runs lacks (FRESH=1: into an empty store)"
-	@echo "make sweep      train every run of PROFILE (default quick), resumable; e.g. make sweep PROFILE=study"
+	@echo "make sweep      train every run of PROFILE (default quick), resumable; e.g. make sweep PROFILE=study (RESTART=1: retrain runs whose checkpoints are gone)"
 	@echo "make status     every run of PROFILE: done / running (step, steps/s, time left) / paused / failed"
 	@echo "make pause      stop every run of PROFILE at its next checkpoint (make sweep resumes)"
 	@echo "make bench      the performance benchmarks (benchmarks/*.py), CSVs into benchmarks/results"
@@ -127,7 +127,7 @@ endif
 	$(MAKE) --no-print-directory book PROFILE=$(PROFILE)
 
 sweep: setup
-	$(PY) -m eecl_lite.experiments $(PROFILE)
+	$(PY) -m eecl_lite.experiments $(PROFILE) $(if $(filter 1,$(RESTART)),--restart)
 
 status:
 	@$(PY) -m eecl_lite.experiments $(PROFILE) --status

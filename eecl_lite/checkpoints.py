@@ -26,7 +26,7 @@ import torch
 
 from eecl_lite.run_folder import atomic_write
 
-__all__ = ["checkpoint_root", "checkpoint_dir", "save", "load_latest", "adopt_legacy", "discard", "KEEP"]
+__all__ = ["checkpoint_root", "checkpoint_dir", "exists", "save", "load_latest", "adopt_legacy", "discard", "KEEP"]
 
 ENV_VAR = "EECL_LITE_CHECKPOINTS"
 KEEP = 2  # a damaged newest checkpoint falls back to the one before it
@@ -62,6 +62,11 @@ def _files(folder: Path) -> list[Path]:
         if step.isdigit():
             found.append((int(step), path))
     return [p for _, p in sorted(found, reverse=True)]
+
+
+def exists(folder: Path) -> bool:
+    """True when ``folder`` holds a checkpoint file (readable or not: loading is what tells)."""
+    return folder.is_dir() and bool(_files(folder))
 
 
 def save(state: dict[str, Any], folder: Path, step: int) -> Path:

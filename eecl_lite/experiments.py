@@ -304,10 +304,10 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
 
     pilot = pilot_runs(profile)
     milestone = _profile(profile).milestone
-    sweep(pilot, store, until=milestone, **kwargs)
+    code = sweep(pilot, store, until=milestone, **kwargs)
     later = {**kwargs, "retry_failed": False, "clear_pause": False}  # once, in the first call
-    if is_paused(store):
-        return 0
+    if code or is_paused(store):  # orphaned runs stop the study here, as they stop a sweep
+        return code
     if not _keep_milestone_policies(pilot, store, milestone, kwargs.get("checkpoint_root")):
         return 1
     gate = learning_gate(profile, store, milestone)
@@ -319,9 +319,9 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
         return 0
     full = pilot_budget(profile)
     for step in [*range(milestone + PILOT_STRIDE, full, PILOT_STRIDE), full]:  # seeds move together, so a cut stays paired
-        sweep(pilot, store, until=step, **later)
-        if is_paused(store):
-            return 0
+        code = sweep(pilot, store, until=step, **later)
+        if code or is_paused(store):
+            return code
     again = learning_gate(profile, store, full)
     print(again.sentence().replace("**", ""), flush=True)
     if again.verdict == "undecided":
@@ -335,7 +335,7 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
     for stage in [s for s in stages if s]:  # in the plan's order, each group seed by seed
         # these runs are new to this call's --retry-failed, which the pilot's calls kept to themselves
         worst = max(worst, sweep(stage, store, **{**later, "retry_failed": kwargs.get("retry_failed", False)}))
-        if is_paused(store):
+        if worst or is_paused(store):  # orphaned runs in this group: the next one waits, as the plan's order asks
             break
     return worst
 
@@ -381,9 +381,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--checkpoint-dir", type=Path, default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
     parser.add_argument("--milestone", type=int, default=None, help="bring every run to this step before any goes further (default: the profile's)")
     parser.add_argument("--list", action="store_true", help="print the runs and whether they are done, train nothing")
-    parser.add_argument("--status", action="store_true", help="runs done / in progress (step, steps/s, time left) / failed / not started")
+    parser.add_argument("--status", action="store_true", help="runs done / in progress (step, steps/s, time left) / paused / orphaned (logs, no checkpoint here) / failed / not started")
     parser.add_argument("--pause", action="store_true", help="ask every run of the store to stop at its next checkpoint (at an episode end); the sweep then exits")
     parser.add_argument("--retry-failed", action="store_true", help="train failed runs again")
+    parser.add_argument("--restart", action="store_true",
+                        help="train from step 0 every unfinished run whose logs have no checkpoint here (a new machine, a cleared cache); "
+                             "its old logs move to <run>/before-restart/. Without it the sweep names such runs and trains nothing")  # fmt: skip
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes (default) or Ray tasks")
     parser.add_argument("--address", default=None, help="Ray: the cluster to join (default: $RAY_ADDRESS, else a local Ray instance)")
     args = parser.parse_args(argv)
@@ -409,7 +412,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(learning_gate(args.profile, store, pilot_budget(args.profile)).sentence().replace("**", ""))
         return 0
     options = {"workers": args.workers, "checkpoint_root": args.checkpoint_dir, "retry_failed": args.retry_failed,
-               "executor": args.executor, "address": args.address}  # fmt: skip
+               "executor": args.executor, "address": args.address, "restart": args.restart}  # fmt: skip
     if args.profile.startswith("study") and args.milestone is None:
         return study_sweep(args.profile, store, **options)
     return sweep(runs, store, milestone=milestone, **options)

@@ -49,14 +49,14 @@ def check_shared(paths: Sequence[Path], nodes: int) -> None:
                                "put the store and the checkpoint directory (EECL_LITE_CHECKPOINTS) on shared storage")  # fmt: skip
 
 
-def _train_task(config_dict: dict, store: str, stop_at: int | None, checkpoint_root: str) -> str:
+def _train_task(config_dict: dict, store: str, stop_at: int | None, checkpoint_root: str, restart: bool = False) -> str:
     """One run, inside a Ray worker. A run another process holds is waited for, then resumed."""
     from eecl_lite.train import train
 
     config = RunConfig.from_dict(config_dict)
     while True:
         try:
-            folder = train(config, store, progress=False, checkpoint_root=checkpoint_root, stop_at=stop_at)
+            folder = train(config, store, progress=False, checkpoint_root=checkpoint_root, stop_at=stop_at, restart=restart)
             return "done" if (folder / rf.RESULT).exists() else "stopped"
         except rf.RunLocked:
             time.sleep(2.0)  # e.g. the process of a killed worker that has not exited yet
@@ -70,6 +70,7 @@ def ensure_ray(
     checkpoint_root: str | os.PathLike[str] | None = None,
     max_retries: int = 3,
     num_cpus: int | None = None,
+    restart: bool = False,
 ) -> dict[str, str]:
     """Train every run of ``configs`` that ``store`` lacks as Ray tasks; returns run id -> outcome."""
     import ray
@@ -84,7 +85,7 @@ def ensure_ray(
         check_shared([store, root], len([n for n in ray.nodes() if n.get("Alive")]))
         task = ray.remote(num_cpus=1, max_retries=max_retries)(_train_task)
         todo = [c for c in {c.run_id(): c for c in configs}.values() if not (store / c.run_id() / rf.RESULT).exists()]
-        refs = {c.run_id(): task.remote(c.to_dict(), str(store), stop_at, str(root)) for c in todo}
+        refs = {c.run_id(): task.remote(c.to_dict(), str(store), stop_at, str(root), restart) for c in todo}
         outcomes: dict[str, str] = {}
         for run_id, ref in refs.items():
             try:

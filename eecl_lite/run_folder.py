@@ -31,7 +31,7 @@ from typing import Any, BinaryIO
 __all__ = [
     "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
-    "commit", "provenance", "log_hashes",
+    "commit", "provenance", "log_hashes", "orphan_step",
 ]  # fmt: skip
 
 #: Bumped by hand exactly when the golden run's hashes change on purpose
@@ -191,3 +191,24 @@ def _cpu_model() -> str:
             if line.startswith("model name"):
                 return line.split(":", 1)[1].strip()
     return platform.processor() or "unknown CPU"
+
+
+def orphan_step(run_dir: Path, checkpoint_every: int) -> int:
+    """The step the logs of a run with no checkpoint reach: what training it from step 0 would
+    throw away. 0 when nothing would be lost: no logs, only the step-0 evaluation, or only the
+    first checkpoint interval, logged on this machine (retraining it recomputes the same numbers)."""
+    evals = run_dir / EVALS
+    if not evals.exists() or not evals.stat().st_size:
+        return 0
+    import pandas as pd
+
+    steps = pd.read_csv(evals)["step"]
+    last = int(steps.max()) if len(steps) else 0
+    try:
+        logged_on = json.loads((run_dir / CONFIG).read_text())["provenance"]["machine"]
+    except (OSError, ValueError, KeyError):
+        logged_on = None
+    if last <= checkpoint_every and logged_on == provenance()["machine"]:
+        return 0
+    return last
+

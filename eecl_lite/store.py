@@ -23,7 +23,7 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 
 __all__ = ["run_dir", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
-           "load_results", "describe", "progress", "verify"]  # fmt: skip
+           "load_results", "describe", "progress", "verify", "restarts"]  # fmt: skip
 
 
 def run_dir(config: RunConfig, store: str | os.PathLike[str]) -> Path:
@@ -60,6 +60,7 @@ def ensure(
     log_dir: str | os.PathLike[str] | None = None,
     stop_at: int | None = None,
     checkpoint_root: str | os.PathLike[str] | None = None,
+    restart: bool = False,
 ) -> list[Path]:
     """Train every run of ``configs`` that ``store`` lacks, ``workers`` processes at a time.
 
@@ -67,7 +68,9 @@ def ensure(
     before any goes further). A run that another process is already training is waited for and
     counts against ``workers``, so the machine is never oversubscribed. Each run's output goes to
     ``log_dir/<run_id>.log`` (default: the store), so notebooks stay clean. Stops starting runs
-    when the store's pause file appears. Raises ``RuntimeError`` naming the runs that failed.
+    when the store's pause file appears. With ``restart``, a run whose logs no checkpoint here
+    continues is trained from step 0 (``train --restart``). Raises ``RuntimeError`` naming the
+    runs that failed.
     """
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
@@ -91,6 +94,8 @@ def ensure(
                 cmd += ["--stop-at", str(stop_at)]
             if checkpoint_root is not None:
                 cmd += ["--checkpoint-dir", str(checkpoint_root)]
+            if restart:
+                cmd.append("--restart")
             with open(log, "ab") as fh:
                 running.append((config, subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT), log))
         time.sleep(0.2 if all(proc is not None for _, proc, _ in running) else 2.0)
@@ -188,3 +193,39 @@ def describe(store: str | os.PathLike[str]) -> pd.DataFrame:
         if (cfg_path.parent / rf.RESULT).exists():
             configs.append(RunConfig.from_dict(json.loads(cfg_path.read_text())["config"]))
     return load_results(configs, store) if configs else pd.DataFrame()
+
+
+def _same_prefix(old: Path, new: Path) -> bool | None:
+    """Whether the shorter of two logs is the start of the longer (None: one is missing). Rows
+    are appended at checkpoints and the state sample row by row, so a shorter log is a prefix."""
+    if not (old.exists() and new.exists()):
+        return None
+    if old.suffix == ".npy":
+        import numpy as np
+
+        a, b = np.load(old), np.load(new)
+        n = min(len(a), len(b))
+        return a.shape[1:] == b.shape[1:] and a[:n].tobytes() == b[:n].tobytes()
+    a, b = old.read_bytes(), new.read_bytes()
+    return a.startswith(b) if len(a) >= len(b) else b.startswith(a)
+
+
+def restarts(store: str | os.PathLike[str]) -> pd.DataFrame:
+    """Every run trained again from step 0 (``train --restart``): one row per ``before-restart*``
+    folder, with the step its old logs reached, the step the new ones reach, the machines that
+    wrote them, the training hours lost, and whether the logs agree where both exist (every log
+    file either side has: ``identical`` is False if any differs, None while one side lacks a file)."""
+    rows = []
+    for aside in sorted(Path(store).glob("*/before-restart*")):
+        folder = aside.parent
+        step = lambda d: int(pd.read_csv(d / rf.EVALS)["step"].max()) if (d / rf.EVALS).exists() else 0  # noqa: E731
+        machine = lambda d: json.loads((d / rf.CONFIG).read_text())["provenance"]["machine"] if (d / rf.CONFIG).exists() else None  # noqa: E731
+        same = {name: _same_prefix(aside / name, folder / name) for name in rf.LOG_FILES if (aside / name).exists() or (folder / name).exists()}
+        cost = aside / rf.PROGRESS
+        rows.append({"run_id": folder.name, "aside": aside.name, "old_step": step(aside), "new_step": step(folder),
+                     "compared_to_step": min(step(aside), step(folder)),
+                     "identical": False if False in same.values() else (None if None in same.values() else True),
+                     "differs": [n for n, v in same.items() if v is False], "old_machine": machine(aside), "new_machine": machine(folder),
+                     "lost_hours": json.loads(cost.read_text())["wall_s"] / 3600 if cost.exists() else None})  # fmt: skip
+    return pd.DataFrame(rows)
+

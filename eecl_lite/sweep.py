@@ -5,6 +5,12 @@ milestone step if one is given, so a sweep cut short leaves every run comparable
 ``pause`` asks every run training into the store to stop at its next episode end with a
 checkpoint (the pause file); the sweep then starts nothing new and exits. Running the sweep again
 clears the pause and resumes every run from its checkpoint. ``print_status`` shows each run's state.
+
+Checkpoints are machine-local (``checkpoints``), the logs are committed: on a new machine, or
+after the cache was cleared, an unfinished run has logs that no checkpoint here continues (it is
+*orphaned*). The sweep then trains nothing and names those runs, since training around them would
+break the plan's order; ``restart=True`` trains them from step 0, their old logs kept in
+``<run>/before-restart/`` (the numbers are recomputed bit for bit, so the old logs are a check).
 """
 
 from __future__ import annotations
@@ -20,7 +26,19 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 from eecl_lite.store import ensure, is_done, is_failed, is_locked, progress, run_dir
 
-__all__ = ["sweep", "pause", "is_paused", "status", "print_status"]
+__all__ = ["sweep", "pause", "is_paused", "orphaned", "status", "print_status", "EXIT_ORPHANS"]
+
+#: ``sweep``'s status when it trained nothing because some runs are orphaned (bad input, as for ``train``).
+EXIT_ORPHANS = 2
+
+
+def orphaned(config: RunConfig, store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> int:
+    """The step an unfinished run's logs reach when no checkpoint here continues them, else 0."""
+    if is_done(config, store) or is_locked(config, store):
+        return 0
+    if checkpoints.exists(checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)):
+        return 0
+    return rf.orphan_step(run_dir(config, store), config.checkpoint_every)
 
 
 def sweep(
@@ -34,9 +52,11 @@ def sweep(
     address: str | None = None,
     until: int | None = None,
     clear_pause: bool = True,
+    restart: bool = False,
 ) -> int:
     """Train ``runs`` into ``store``: to ``milestone`` first, then to their budgets (or only to
-    step ``until``, where a run stops with a checkpoint). Exit status 0.
+    step ``until``, where a run stops with a checkpoint). Exit status 0, or ``EXIT_ORPHANS``
+    when some runs are orphaned and ``restart`` is false (nothing is trained then).
 
     Starting a sweep ends a pause (``clear_pause``); a sweep made of several calls clears it only
     in its first, so a pause asked for between two calls is kept.
@@ -55,6 +75,14 @@ def sweep(
                 (run_dir(c, store) / rf.FAILED).replace(run_dir(c, store) / "failed.previous.json")
                 checkpoints.discard(checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root))
     todo = [c for c in runs if not is_done(c, store) and (until is None or progress(c, store) < min(until, c.total_steps))]
+    orphans = {c.run_id(): step for c in todo if (step := orphaned(c, store, checkpoint_root))}
+    if orphans and not restart:
+        print(f"{len(orphans)} run(s) have logs but no checkpoint in {checkpoints.checkpoint_root(checkpoint_root)} (a new machine or a cleared cache): "
+              + ", ".join(f"{run_id} (to step {step:,})" for run_id, step in orphans.items())
+              + ". Nothing was trained. Rerun with --restart to train them from step 0 (their logs move to before-restart/)", flush=True)  # fmt: skip
+        return EXIT_ORPHANS
+    for run_id, step in orphans.items():
+        print(f"{run_id}: no checkpoint for its logs to step {step:,}: trained again from step 0", flush=True)
     print(f"{len(todo)} of {len(runs)} runs to train into {store}" + (f" (to step {until:,})" if until is not None else ""), flush=True)
     if until is not None:
         stages: list[int | None] = [until]
@@ -67,11 +95,11 @@ def sweep(
             from eecl_lite.ray_executor import ensure_ray
 
             for run_id, outcome in ensure_ray(todo, store, address=address, stop_at=stop_at, checkpoint_root=checkpoint_root,
-                                              num_cpus=workers).items():  # fmt: skip
+                                              num_cpus=workers, restart=restart).items():  # fmt: skip
                 if outcome.startswith("failed"):
                     print(f"{run_id}: {outcome}", flush=True)
         else:
-            ensure(todo, store, workers=workers, stop_at=stop_at, checkpoint_root=checkpoint_root)
+            ensure(todo, store, workers=workers, stop_at=stop_at, checkpoint_root=checkpoint_root, restart=restart)
         if pause_file.exists():
             print("paused: every run stopped at a checkpoint; run the sweep again to resume", flush=True)
             return 0
@@ -99,7 +127,7 @@ def pause(store: str | os.PathLike[str]) -> int:
 
 def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None,
            milestone: int | None = None) -> list[dict]:
-    """One row per run: state (done, running, paused, failed, not started), step, steps/s, time
+    """One row per run: state (done, running, paused, orphaned, failed, not started), step, steps/s, time
     left to the run's next goal (the milestone while below it, else its budget)."""
     rows = []
     for c in runs:
@@ -113,6 +141,8 @@ def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_
             state = "failed"
         elif is_locked(c, store):
             state = "running"
+        elif step and orphaned(c, store, checkpoint_root):
+            state = "orphaned"  # logs, but no checkpoint here: --restart trains it from step 0
         else:
             state = "paused" if step else "not started"
         goal = milestone if milestone is not None and step < milestone < c.total_steps else c.total_steps
@@ -129,5 +159,7 @@ def print_status(runs: Sequence[RunConfig], store: str | os.PathLike[str], check
         rate = f"{r['steps_per_s']:6.1f} steps/s" if r["steps_per_s"] else " " * 13
         eta = f"{r['eta_s'] / 3600:5.1f} h to {r['goal']:,}" if r["eta_s"] is not None else ""
         print(f"{r['state']:<12}{r['step']:>9,}/{r['total_steps']:<9,} {rate}  {eta:<18} {r['run_id']}")
-    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "paused", "failed", "not started")}
-    print(", ".join(f"{n} {s}" for s, n in counts.items()) + f" of {len(rows)} runs; store {store}")
+    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "paused", "orphaned", "failed", "not started")}
+    print(", ".join(f"{n} {s}" for s, n in counts.items() if n or s != "orphaned") + f" of {len(rows)} runs; store {store}")
+    if counts["orphaned"]:
+        print("orphaned: logs but no checkpoint on this machine; the sweep's --restart trains them from step 0 (make sweep RESTART=1)")

@@ -408,26 +408,19 @@ class _Run:
 # -- helpers ---------------------------------------------------------------------------
 def _guard_orphan_logs(config: RunConfig, run_dir: Path, ckpt_dir: Path, restart: bool) -> None:
     """Logs without a checkpoint (another machine's run, a cleared cache) are not overwritten
-    silently. Retraining the first checkpoint interval on the machine that logged it recomputes
-    the same numbers, so that alone restarts without asking."""
-    evals = run_dir / rf.EVALS
-    if not evals.exists():
-        return
-    import pandas as pd
-
-    last = int(pd.read_csv(evals)["step"].max()) if evals.stat().st_size else 0
-    try:
-        logged_on = json.loads((run_dir / rf.CONFIG).read_text())["provenance"]["machine"]
-    except (OSError, ValueError, KeyError):
-        logged_on = None
-    if last == 0 or (last <= config.checkpoint_every and logged_on == rf.provenance()["machine"]):
+    silently (``run_folder.orphan_step`` says when nothing would be lost)."""
+    last = rf.orphan_step(run_dir, config.checkpoint_every)
+    if last == 0:
         return
     if not restart:
         raise NoCheckpoint(f"run {run_dir.name} has logs up to step {last:,} but no checkpoint in {ckpt_dir}; it cannot resume here. "
                            "Rerun with --restart to train it from step 0 (its logs are moved to before-restart/)")  # fmt: skip
-    aside = run_dir / "before-restart"
-    aside.mkdir(exist_ok=True)
-    for name in (rf.CONFIG, *rf.LOG_FILES):
+    aside, k = run_dir / "before-restart", 1
+    while aside.exists():  # a second restart keeps the first one's logs too
+        k += 1
+        aside = run_dir / f"before-restart-{k}"
+    aside.mkdir()
+    for name in (rf.CONFIG, rf.PROGRESS, *rf.LOG_FILES):
         if (run_dir / name).exists():
             (run_dir / name).replace(aside / name)
     print(f"eecl_lite: restarting {run_dir.name} from step 0; its earlier logs (to step {last:,}) are in {aside}", file=sys.stderr)

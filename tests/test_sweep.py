@@ -37,6 +37,34 @@ def test_sweep_through_a_milestone_gives_the_uninterrupted_logs(tmp_path):
     assert [s["state"] for s in status(runs, tmp_path / "swept")] == ["done", "done"]
 
 
+def test_runs_without_their_checkpoints_stop_the_sweep_until_it_is_told_to_restart_them(tmp_path, capsys):
+    from eecl_lite.checkpoints import checkpoint_dir, discard
+    from eecl_lite.sweep import EXIT_ORPHANS
+
+    runs, store = [pendulum(0), pendulum(1)], tmp_path / "store"
+    ensure(runs, store, workers=2, stop_at=600)
+    lost = store / runs[0].run_id()
+    before = (lost / "evals.csv").read_bytes()
+    discard(checkpoint_dir(store, runs[0].run_id()))  # as on a new machine: the logs came with git, the checkpoint did not
+    assert [s["state"] for s in status(runs, store)] == ["orphaned", "paused"]
+    assert sweep(runs, store, workers=2) == EXIT_ORPHANS
+    said = capsys.readouterr().out
+    assert runs[0].run_id() in said and "step 600" in said and "--restart" in said and runs[1].run_id() not in said
+    assert [progress(c, store) for c in runs] == [600, 600] and (lost / "evals.csv").read_bytes() == before  # nothing trained
+    assert sweep(runs, store, workers=2, restart=True) == 0
+    assert all(is_done(c, store) for c in runs) and not (store / runs[1].run_id() / "before-restart").exists()
+    assert (lost / "before-restart" / "evals.csv").read_bytes() == before
+    assert (lost / "evals.csv").read_bytes().startswith(before)  # retrained from step 0 to the same numbers
+    from eecl_lite.store import restarts
+
+    check = restarts(store)
+    assert check[["run_id", "old_step", "new_step", "compared_to_step"]].values.tolist() == [[runs[0].run_id(), 600, 800, 600]]
+    assert check["identical"].tolist() == [True]
+    old = (lost / "before-restart" / "episodes.csv").read_text()
+    (lost / "before-restart" / "episodes.csv").write_text(old.replace("\n2,", "\n2,9", 1))  # one digit of the old logs changed
+    assert restarts(store)["differs"].tolist() == [["episodes.csv"]] and restarts(store)["identical"].tolist() == [False]
+
+
 def test_pause_stops_the_smoke_study_at_checkpoints_and_the_status_shows_it(tmp_path):
     store = tmp_path / "store"
     cmd = [sys.executable, "-m", "eecl_lite.experiments", "study-smoke", "--store", str(store), "--workers", "1"]
