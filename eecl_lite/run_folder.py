@@ -31,7 +31,7 @@ from typing import Any, BinaryIO
 __all__ = [
     "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
-    "commit", "provenance", "log_hashes", "orphan_step",
+    "commit", "provenance", "log_hashes", "last_step", "orphan_step", "set_aside",
 ]  # fmt: skip
 
 #: Bumped by hand exactly when the golden run's hashes change on purpose
@@ -193,17 +193,22 @@ def _cpu_model() -> str:
     return platform.processor() or "unknown CPU"
 
 
-def orphan_step(run_dir: Path, checkpoint_every: int) -> int:
-    """The step the logs of a run with no checkpoint reach: what training it from step 0 would
-    throw away. 0 when nothing would be lost: no logs, only the step-0 evaluation, or only the
-    first checkpoint interval, logged on this machine (retraining it recomputes the same numbers)."""
+def last_step(run_dir: Path) -> int:
+    """The step of the last evaluation a run folder logs (0 without one, or with a header only)."""
     evals = run_dir / EVALS
     if not evals.exists() or not evals.stat().st_size:
         return 0
     import pandas as pd
 
     steps = pd.read_csv(evals)["step"]
-    last = int(steps.max()) if len(steps) else 0
+    return int(steps.max()) if len(steps) else 0
+
+
+def orphan_step(run_dir: Path, checkpoint_every: int) -> int:
+    """The step the logs of a run with no checkpoint reach: what training it from step 0 would
+    throw away. 0 when nothing would be lost: no logs, only the step-0 evaluation, or only the
+    first checkpoint interval, logged on this machine (retraining it recomputes the same numbers)."""
+    last = last_step(run_dir)
     try:
         logged_on = json.loads((run_dir / CONFIG).read_text())["provenance"]["machine"]
     except (OSError, ValueError, KeyError):
@@ -212,3 +217,17 @@ def orphan_step(run_dir: Path, checkpoint_every: int) -> int:
         return 0
     return last
 
+
+def set_aside(run_dir: Path) -> Path:
+    """Move a run's config and logs into ``before-restart/`` (``before-restart-2/`` and so on if
+    it was restarted before, so no earlier logs are overwritten), leaving the folder for a run
+    that starts from step 0. Returns the folder they went to."""
+    aside, k = run_dir / "before-restart", 1
+    while aside.exists():
+        k += 1
+        aside = run_dir / f"before-restart-{k}"
+    aside.mkdir()
+    for name in (CONFIG, PROGRESS, *LOG_FILES):
+        if (run_dir / name).exists():
+            (run_dir / name).replace(aside / name)
+    return aside

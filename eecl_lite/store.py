@@ -49,8 +49,7 @@ def progress(config: RunConfig, store: str | os.PathLike[str]) -> int:
     folder = run_dir(config, store)
     if (folder / rf.RESULT).exists():
         return int(json.loads((folder / rf.RESULT).read_text())["steps"])
-    evals = folder / rf.EVALS
-    return int(pd.read_csv(evals)["step"].max()) if evals.exists() else 0
+    return rf.last_step(folder)
 
 
 def ensure(
@@ -218,12 +217,11 @@ def restarts(store: str | os.PathLike[str]) -> pd.DataFrame:
     rows = []
     for aside in sorted(Path(store).glob("*/before-restart*")):
         folder = aside.parent
-        step = lambda d: int(pd.read_csv(d / rf.EVALS)["step"].max()) if (d / rf.EVALS).exists() else 0  # noqa: E731
         machine = lambda d: json.loads((d / rf.CONFIG).read_text())["provenance"]["machine"] if (d / rf.CONFIG).exists() else None  # noqa: E731
         same = {name: _same_prefix(aside / name, folder / name) for name in rf.LOG_FILES if (aside / name).exists() or (folder / name).exists()}
         cost = aside / rf.PROGRESS
-        rows.append({"run_id": folder.name, "aside": aside.name, "old_step": step(aside), "new_step": step(folder),
-                     "compared_to_step": min(step(aside), step(folder)),
+        rows.append({"run_id": folder.name, "aside": aside.name, "old_step": rf.last_step(aside), "new_step": rf.last_step(folder),
+                     "compared_to_step": min(rf.last_step(aside), rf.last_step(folder)),
                      "identical": False if False in same.values() else (None if None in same.values() else True),
                      "differs": [n for n, v in same.items() if v is False], "old_machine": machine(aside), "new_machine": machine(folder),
                      "lost_hours": json.loads(cost.read_text())["wall_s"] / 3600 if cost.exists() else None})  # fmt: skip

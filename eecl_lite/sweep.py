@@ -10,7 +10,11 @@ Checkpoints are machine-local (``checkpoints``), the logs are committed: on a ne
 after the cache was cleared, an unfinished run has logs that no checkpoint here continues (it is
 *orphaned*). The sweep then trains nothing and names those runs, since training around them would
 break the plan's order; ``restart=True`` trains them from step 0, their old logs kept in
-``<run>/before-restart/`` (the numbers are recomputed bit for bit, so the old logs are a check).
+``<run>/before-restart/`` (``before-restart-2/`` after a second restart). On the same CPU type and
+package versions the numbers are recomputed bit for bit, so the old logs are a check
+(``store.restarts``); elsewhere they may differ, as the golden run's hashes do. ``restart`` goes
+to every training process of the sweep, so a run that another process was training during the
+check, and that lost its checkpoint after it, restarts too.
 """
 
 from __future__ import annotations
@@ -26,19 +30,23 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 from eecl_lite.store import ensure, is_done, is_failed, is_locked, progress, run_dir
 
-__all__ = ["sweep", "pause", "is_paused", "orphaned", "status", "print_status", "EXIT_ORPHANS"]
+__all__ = ["sweep", "pause", "is_paused", "orphaned_at", "status", "print_status", "EXIT_ORPHANS"]
 
 #: ``sweep``'s status when it trained nothing because some runs are orphaned (bad input, as for ``train``).
 EXIT_ORPHANS = 2
 
 
-def orphaned(config: RunConfig, store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> int:
-    """The step an unfinished run's logs reach when no checkpoint here continues them, else 0."""
-    if is_done(config, store) or is_locked(config, store):
+def orphaned_at(config: RunConfig, store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> int:
+    """The step an unfinished run's logs reach when no checkpoint here continues them; 0 for a run
+    that is not orphaned: it has a checkpoint (or an old in-folder one that ``train`` adopts), a
+    process is training it, it finished or failed, or restarting it loses nothing
+    (``run_folder.orphan_step``)."""
+    folder = run_dir(config, store)
+    if checkpoints.exists(checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)) or (folder / "checkpoint.pt").exists():
         return 0
-    if checkpoints.exists(checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)):
+    if is_locked(config, store) or is_done(config, store) or is_failed(config, store):  # done last: a finishing run drops its checkpoints first
         return 0
-    return rf.orphan_step(run_dir(config, store), config.checkpoint_every)
+    return rf.orphan_step(folder, config.checkpoint_every)
 
 
 def sweep(
@@ -71,11 +79,13 @@ def sweep(
         return 0
     if retry_failed:
         for c in runs:
-            if is_failed(c, store):
+            if is_failed(c, store):  # trained again from step 0, its diverged logs kept aside
                 (run_dir(c, store) / rf.FAILED).replace(run_dir(c, store) / "failed.previous.json")
                 checkpoints.discard(checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root))
+                if rf.last_step(run_dir(c, store)):
+                    rf.set_aside(run_dir(c, store))
     todo = [c for c in runs if not is_done(c, store) and (until is None or progress(c, store) < min(until, c.total_steps))]
-    orphans = {c.run_id(): step for c in todo if (step := orphaned(c, store, checkpoint_root))}
+    orphans = {c.run_id(): step for c in todo if (step := orphaned_at(c, store, checkpoint_root))}
     if orphans and not restart:
         print(f"{len(orphans)} run(s) have logs but no checkpoint in {checkpoints.checkpoint_root(checkpoint_root)} (a new machine or a cleared cache): "
               + ", ".join(f"{run_id} (to step {step:,})" for run_id, step in orphans.items())
@@ -141,7 +151,7 @@ def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_
             state = "failed"
         elif is_locked(c, store):
             state = "running"
-        elif step and orphaned(c, store, checkpoint_root):
+        elif step and orphaned_at(c, store, checkpoint_root):
             state = "orphaned"  # logs, but no checkpoint here: --restart trains it from step 0
         else:
             state = "paused" if step else "not started"

@@ -415,14 +415,7 @@ def _guard_orphan_logs(config: RunConfig, run_dir: Path, ckpt_dir: Path, restart
     if not restart:
         raise NoCheckpoint(f"run {run_dir.name} has logs up to step {last:,} but no checkpoint in {ckpt_dir}; it cannot resume here. "
                            "Rerun with --restart to train it from step 0 (its logs are moved to before-restart/)")  # fmt: skip
-    aside, k = run_dir / "before-restart", 1
-    while aside.exists():  # a second restart keeps the first one's logs too
-        k += 1
-        aside = run_dir / f"before-restart-{k}"
-    aside.mkdir()
-    for name in (rf.CONFIG, rf.PROGRESS, *rf.LOG_FILES):
-        if (run_dir / name).exists():
-            (run_dir / name).replace(aside / name)
+    aside = rf.set_aside(run_dir)
     print(f"eecl_lite: restarting {run_dir.name} from step 0; its earlier logs (to step {last:,}) are in {aside}", file=sys.stderr)
 
 

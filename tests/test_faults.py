@@ -206,9 +206,10 @@ def test_logs_without_a_checkpoint_are_not_overwritten_silently(tmp_path, monkey
     assert cli(*config.to_argv(), "--restart", out=store).returncode == 0
     assert (folder / "before-restart" / "evals.csv").read_bytes() == before and (folder / "result.json").exists()
     (folder / "result.json").unlink()  # a second loss of the checkpoint: the first restart's logs are kept too
-    (folder / "evals.csv").write_bytes(before)
+    second = (folder / "evals.csv").read_bytes()
+    assert second != before
     assert cli(*config.to_argv(), "--restart", out=store).returncode == 0
-    assert (folder / "before-restart" / "evals.csv").read_bytes() == before and (folder / "before-restart-2" / "evals.csv").read_bytes() == before
+    assert (folder / "before-restart" / "evals.csv").read_bytes() == before and (folder / "before-restart-2" / "evals.csv").read_bytes() == second
 
 
 def test_standardised_states_outside_lift_are_refused():

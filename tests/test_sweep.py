@@ -200,3 +200,39 @@ def test_a_pause_between_the_pilots_strides_ends_the_study_sweep_there(monkeypat
     monkeypatch.setattr(experiments, "learning_gate", lambda profile, store, step=None: gates.append(step) or experiments.Gate(200_000, "failed", {}))
     assert experiments.study_sweep("study", "unused") == 0
     assert calls == [200_000, 300_000] and gates == [200_000]
+
+
+@pytest.mark.parametrize("orphans_in", ["pilot stride", "primary group"])
+def test_orphaned_runs_end_the_study_sweep_where_they_are_met(monkeypatch, orphans_in):
+    """A sweep that finds orphaned runs returns EXIT_ORPHANS: the study stops there and nothing
+    later in the plan's order is trained around them."""
+    from eecl_lite import experiments, sweep as sweep_module
+
+    calls = []
+
+    def fake_sweep(runs, store, until=None, **k):
+        calls.append(until)
+        stuck = until == 300_000 if orphans_in == "pilot stride" else len(calls) == 5  # 200k, 300k, 400k, 500k, then the primary group
+        return sweep_module.EXIT_ORPHANS if stuck else 0
+
+    monkeypatch.setattr(sweep_module, "sweep", fake_sweep)
+    monkeypatch.setattr(sweep_module, "is_paused", lambda store: False)
+    monkeypatch.setattr(experiments, "_keep_milestone_policies", lambda *a: True)
+    monkeypatch.setattr(experiments, "learning_gate", lambda profile, store, step=None: experiments.Gate(step or 200_000, "failed" if step == 200_000 else "passed", {}))
+    assert experiments.study_sweep("study", "unused") == sweep_module.EXIT_ORPHANS
+    assert calls == ([200_000, 300_000] if orphans_in == "pilot stride" else [200_000, 300_000, 400_000, 500_000, None])
+
+
+def test_a_failed_run_is_not_orphaned_and_a_retry_keeps_its_logs_aside(tmp_path):
+    from eecl_lite.checkpoints import checkpoint_dir, discard
+    from eecl_lite.sweep import orphaned_at
+
+    config, store = pendulum(0), tmp_path / "store"
+    folder = train(config, store, stop_at=600)
+    before = (folder / "evals.csv").read_bytes()
+    (folder / "failed.json").write_text("{}")  # as a diverged run leaves it, committed
+    discard(checkpoint_dir(store, config.run_id()))  # a new machine
+    assert orphaned_at(config, store) == 0 and status([config], store)[0]["state"] == "failed"
+    assert sweep([config], store, workers=1) == 0 and not is_done(config, store)  # failed runs wait for --retry-failed
+    assert sweep([config], store, workers=1, retry_failed=True) == 0 and is_done(config, store)
+    assert (folder / "before-restart" / "evals.csv").read_bytes() == before
