@@ -31,7 +31,7 @@ from typing import Any, BinaryIO
 __all__ = [
     "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
-    "commit", "provenance", "log_hashes", "last_step", "orphan_step", "set_aside",
+    "commit", "provenance", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
 ]  # fmt: skip
 
 #: Bumped by hand exactly when the golden run's hashes change on purpose
@@ -218,14 +218,18 @@ def orphan_step(run_dir: Path, checkpoint_every: int) -> int:
     return last
 
 
+#: Where a restart from step 0 keeps a run's old logs (``before-restart-2`` and so on after more).
+BEFORE_RESTART = "before-restart"
+
+
 def set_aside(run_dir: Path) -> Path:
     """Move a run's config and logs into ``before-restart/`` (``before-restart-2/`` and so on if
     it was restarted before, so no earlier logs are overwritten), leaving the folder for a run
     that starts from step 0. Returns the folder they went to."""
-    aside, k = run_dir / "before-restart", 1
+    aside, k = run_dir / BEFORE_RESTART, 1
     while aside.exists():
         k += 1
-        aside = run_dir / f"before-restart-{k}"
+        aside = run_dir / f"{BEFORE_RESTART}-{k}"
     aside.mkdir()
     for name in (CONFIG, PROGRESS, *LOG_FILES):
         if (run_dir / name).exists():

@@ -215,13 +215,14 @@ def restarts(store: str | os.PathLike[str]) -> pd.DataFrame:
     wrote them, the training hours lost, and whether the logs agree where both exist (every log
     file either side has: ``identical`` is False if any differs, None while one side lacks a file)."""
     rows = []
-    for aside in sorted(Path(store).glob("*/before-restart*")):
+    for aside in sorted(Path(store).glob(f"*/{rf.BEFORE_RESTART}*")):
         folder = aside.parent
         machine = lambda d: json.loads((d / rf.CONFIG).read_text())["provenance"]["machine"] if (d / rf.CONFIG).exists() else None  # noqa: E731
         same = {name: _same_prefix(aside / name, folder / name) for name in rf.LOG_FILES if (aside / name).exists() or (folder / name).exists()}
         cost = aside / rf.PROGRESS
-        rows.append({"run_id": folder.name, "aside": aside.name, "old_step": rf.last_step(aside), "new_step": rf.last_step(folder),
-                     "compared_to_step": min(rf.last_step(aside), rf.last_step(folder)),
+        old_step, new_step = rf.last_step(aside), rf.last_step(folder)
+        rows.append({"run_id": folder.name, "aside": aside.name, "old_step": old_step, "new_step": new_step,
+                     "compared_to_step": min(old_step, new_step),
                      "identical": False if False in same.values() else (None if None in same.values() else True),
                      "differs": [n for n, v in same.items() if v is False], "old_machine": machine(aside), "new_machine": machine(folder),
                      "lost_hours": json.loads(cost.read_text())["wall_s"] / 3600 if cost.exists() else None})  # fmt: skip
