@@ -17,7 +17,8 @@ Profiles:
   authors' robosuite 1.4.0 observation set; 10 evaluation episodes every 20k steps and every 10k
   over the first 100k; a pilot of 500k-step runs, a 200k-step headline with controls, 100k-step
   ablations. Every run keeps a sample of its states and measures novelty with probe memories.
-  Its analysis plan is fixed in the book (``book/chapters/00_plan.md``) before its data exist.
+  Its analysis plan is fixed in the book (``book/plan.md``) before its data exist; its amendments
+  say when and why it changed.
 """
 
 from __future__ import annotations
@@ -31,11 +32,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from eecl_lite.config import EECLConfig, RunConfig, TD3Config
+from eecl_lite.statistics import iqm, min_detectable_effect, seeds_needed
 from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
-           "study_runs", "long_study_runs", "current_study_runs", "pilot_budget", "pilot_runs", "learning_gate", "study_sweep"]
+           "study_runs", "long_study_runs", "current_study_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
+           "EXTENSION_FACTOR", "study_sweep"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -213,16 +218,18 @@ def pilot_runs(profile: str = "study") -> list[RunConfig]:
     return [c for g, c in study_runs(profile) if g == "pilot"]
 
 
-def long_study_runs(profile: str = "study", second_gate_passed: bool = True) -> list[tuple[str, RunConfig]]:
-    """The study as the plan's amendment 1 redefines it after the gate failed at the milestone
-    (book/plan.md): the headline at the pilot's budget, so the pilot's runs are its seeds 0-1.
+def long_study_runs(profile: str = "study", second_gate_passed: bool = True, added_seeds: tuple[int, ...] = ()) -> list[tuple[str, RunConfig]]:
+    """The study as the plan's amendments redefine it after the gate failed at the milestone
+    (book/plan.md): the headline at the pilot's budget (amendment 1), so the pilot's runs are its
+    seeds 0-1, and the seeds the seed rule adds there (amendment 2).
 
     1. ``pilot``: as in ``study_runs``.
     2. ``primary``: td3 and eecl, the other seeds, seed by seed, at the pilot's budget (trained
        whatever the second gate says).
     3. Only if ``second_gate_passed``: ``headline``, the rest of it at the pilot's budget
        (decay-only and standardised EECL seeds 0-4, eecl-authors-code seeds 0-2), then the
-       ``ablation`` group of ``study_runs`` unchanged.
+       ``ablation`` group of ``study_runs`` unchanged; then ``extension`` (amendment 2): td3 and
+       eecl at the pilot's budget for ``added_seeds``, seed by seed (``seed_count`` decides them).
     Runs the two definitions share keep their ids: the pilot and the ablations are the same configs.
     """
     first = study_runs(profile)
@@ -234,16 +241,20 @@ def long_study_runs(profile: str = "study", second_gate_passed: bool = True) -> 
     if second_gate_passed:
         runs += [long("headline", c) for g, c in first if g == "headline" and not primary(c)]
         runs += [(g, c) for g, c in first if g == "ablation"]
+        base = base_config(profile).replace(total_steps=full)
+        runs += [("extension", base.replace(method=m, seed=s)) for s in added_seeds for m in ("td3", "eecl")]
     return runs
 
 
 def current_study_runs(profile: str, store: str | os.PathLike[str]) -> list[tuple[str, RunConfig]]:
     """The study's runs as the plan defines them now, given the gates the store's logs decide:
     ``study_runs`` unless the gate failed at the milestone, else ``long_study_runs`` (with every
-    run the second gate could release while it is undecided)."""
+    run the second gate could release while it is undecided, and the seeds amendment 2 adds once
+    ``seed_count`` has decided them)."""
     if learning_gate(profile, store).verdict != "failed":
         return study_runs(profile)
-    return long_study_runs(profile, learning_gate(profile, store, pilot_budget(profile)).verdict != "failed")
+    released = learning_gate(profile, store, pilot_budget(profile)).verdict != "failed"
+    return long_study_runs(profile, released, seed_count(profile, store).added if released else ())
 
 
 #: The plan's learning gate (book/plan.md): both TD3 pilot seeds score at least this much.
@@ -270,13 +281,7 @@ def learning_gate(profile: str, store: str | os.PathLike[str], step: int | None 
     """The plan's gate at ``step`` (default: the profile's milestone). One seed below the bar
     decides a failure; a pass needs every TD3 pilot seed there."""
     step = step or _profile(profile).milestone
-    td3 = [c for c in pilot_runs(profile) if c.method == "td3"]
-    started = [c for c in td3 if progress(c, store) > 0]
-    evals = load_evals(started, store, partial=True) if started else None
-    returns: dict[int, float | None] = {}
-    for c in td3:
-        row = evals[(evals["seed"] == c.seed) & (evals["step"] == step)] if evals is not None and len(evals) else []
-        returns[c.seed] = float(row["return_mean"].iloc[0]) if len(row) else None
+    returns = _returns_at([c for c in pilot_runs(profile) if c.method == "td3"], store, step)
     if any(v is not None and v < GATE_RETURN for v in returns.values()):
         verdict = "failed"
     elif all(v is not None for v in returns.values()):
@@ -284,6 +289,79 @@ def learning_gate(profile: str, store: str | os.PathLike[str], step: int | None 
     else:
         verdict = "undecided"
     return Gate(step, verdict, returns)
+
+
+def _returns_at(configs: list[RunConfig], store: str | os.PathLike[str], step: int) -> dict[int, float | None]:
+    """Each run's mean evaluation return at ``step``, by seed (None: its logs do not reach it)."""
+    started = [c for c in configs if progress(c, store) > 0]
+    evals = load_evals(started, store, partial=True) if started else None
+    returns: dict[int, float | None] = {}
+    for c in configs:
+        row = evals[(evals["seed"] == c.seed) & (evals["step"] == step)] if evals is not None and len(evals) else []
+        returns[c.seed] = float(row["return_mean"].iloc[0]) if len(row) else None
+    return returns
+
+
+#: Amendment 2 (book/plan.md): when the plan's seed rule asks for more seeds than the profile's,
+#: the primary comparison grows to at most this many times as many seed pairs, after every other run.
+EXTENSION_FACTOR = 2
+
+
+@dataclass(frozen=True)
+class SeedCount:
+    """The plan's seed rule at the headline's budget (the pilot's, after amendment 1), from TD3's
+    seeds there: ``needed`` seeds per method (None until every seed has reached ``step``, or if
+    TD3's IQM is not positive, so a 20% effect means nothing), and the seeds amendment 2 adds."""
+
+    step: int
+    returns: dict[int, float | None]
+    needed: int | None
+    added: tuple[int, ...]
+
+    def sentence(self) -> str:
+        if self.needed is None:
+            missing = [s for s, v in self.returns.items() if v is None]
+            why = f"TD3 seed{'s' if len(missing) > 1 else ''} {', '.join(map(str, missing))} not there yet" if missing else "TD3's IQM there is not positive"
+            return f"**Seed count at {self.step:,} steps: not computable yet** ({why})."
+        scores = [v for v in self.returns.values() if v is not None]
+        text = (f"**Seed count at {self.step:,} steps:** TD3's {len(scores)} seeds have a standard deviation of "
+                f"{float(np.std(scores, ddof=1)):.1f} around an IQM of {iqm(scores):.1f}, so detecting a 20% effect at α = 0.05 "
+                f"with power 0.8 needs {self.needed} seeds per method.")
+        if self.added:
+            pairs = len(self.returns) + len(self.added)
+            text += (f" Amendment 2 adds {seed_list(self.added)} of TD3 and TD3+EECL ({pairs} pairs in all, at most "
+                     f"{EXTENSION_FACTOR}× the plan's), after every other run of the plan has finished or failed.")
+            if pairs < self.needed:
+                sd = float(np.std(scores, ddof=1))
+                text += (f" That is fewer than the rule asks for: with TD3's spread for both methods, {pairs} pairs detect a "
+                         f"difference of about {min_detectable_effect(sd, sd, pairs, pairs):.1f}, not {0.2 * iqm(scores):.1f}.")
+        else:
+            text += " The plan's seeds suffice; amendment 2 adds none."
+        return text
+
+
+def seed_list(seeds: tuple[int, ...] | list[int]) -> str:
+    """``seed 5``, ``seeds 5-9`` (consecutive) or ``seeds 5, 7``."""
+    seeds = sorted(seeds)
+    if len(seeds) == 1:
+        return f"seed {seeds[0]}"
+    if seeds == list(range(seeds[0], seeds[-1] + 1)):
+        return f"seeds {seeds[0]}-{seeds[-1]}"
+    return "seeds " + ", ".join(map(str, seeds))
+
+
+def seed_count(profile: str, store: str | os.PathLike[str]) -> SeedCount:
+    """The plan's seed rule (book/plan.md, amendment 2) on TD3's primary seeds at the pilot's budget:
+    n = max(5, ceil(2 (z_0.975 + z_0.8)^2 sd^2 / (0.2 IQM)^2)) per method (sd with ddof 1), and
+    the seeds it adds after the profile's, up to ``EXTENSION_FACTOR`` times their number of pairs."""
+    p, step = _profile(profile), pilot_budget(profile)
+    returns = _returns_at([c for g, c in long_study_runs(profile, False) if c.method == "td3"], store, step)
+    scores = [v for v in returns.values() if v is not None]
+    if len(scores) < len(returns) or iqm(scores) <= 0:
+        return SeedCount(step, returns, None, ())
+    needed = seeds_needed(float(np.std(scores, ddof=1)), 0.2 * iqm(scores))
+    more = min(needed, EXTENSION_FACTOR * len(p.seeds)) - len(p.seeds)
+    return SeedCount(step, returns, needed, tuple(range(max(p.seeds) + 1, max(p.seeds) + 1 + max(0, more))))
 
 
 def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> int:
@@ -299,6 +377,8 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
        (``long_study_runs``), group after group: the primary pair's other seeds to the pilot's
        budget whatever the gate says, then, only if it passed, the rest of the headline and the
        ablations. Each group goes seed by seed (its list order), without a milestone.
+    4. Once those have finished (or failed), the plan's seed rule on TD3's seeds there
+       (``seed_count``), and the seeds it adds (amendment 2), if the second gate passed.
     """
     from eecl_lite.sweep import is_paused, sweep
 
@@ -336,8 +416,13 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
         # these runs are new to this call's --retry-failed, which the pilot's calls kept to themselves
         worst = max(worst, sweep(stage, store, **{**later, "retry_failed": kwargs.get("retry_failed", False)}))
         if worst or is_paused(store):  # orphaned runs in this group: the next one waits, as the plan's order asks
-            break
-    return worst
+            return worst
+    if again.verdict != "passed":
+        return worst
+    count = seed_count(profile, store)
+    print(count.sentence().replace("**", ""), flush=True)
+    extension = [c for g, c in long_study_runs(profile, True, count.added) if g == "extension"]
+    return sweep(extension, store, **{**later, "retry_failed": kwargs.get("retry_failed", False)}) if extension else 0
 
 
 def _next_pilot_step(profile: str, store: str | os.PathLike[str]) -> int:
@@ -409,7 +494,10 @@ def main(argv: list[str] | None = None) -> int:
         if gate is not None:
             print(gate.sentence().replace("**", ""))
             if gate.verdict == "failed":  # amendment 1's second gate, at the pilot's budget
-                print(learning_gate(args.profile, store, pilot_budget(args.profile)).sentence().replace("**", ""))
+                second = learning_gate(args.profile, store, pilot_budget(args.profile))
+                print(second.sentence().replace("**", ""))
+                if second.verdict == "passed":  # amendment 2's seed rule
+                    print(seed_count(args.profile, store).sentence().replace("**", ""))
         return 0
     options = {"workers": args.workers, "checkpoint_root": args.checkpoint_dir, "retry_failed": args.retry_failed,
                "executor": args.executor, "address": args.address, "restart": args.restart}  # fmt: skip

@@ -3,8 +3,9 @@
 Each run contributes one number per metric (seeds are the unit of replication, never
 evaluation episodes). The study's comparisons follow its plan (book/plan.md): IQMs with
 stratified or paired bootstrap intervals, the probability of improvement, performance
-profiles, Holm's correction and the smallest detectable effect (``paired_verdict`` and the
-functions above it). The quick profile's chapters use ``compare``: the difference of means with
+profiles, Holm's correction and the smallest detectable effect, computed in
+``eecl_lite.statistics`` (re-exported here for the chapters) and put into verdicts by
+``paired_verdict`` and ``holm_family``. The quick profile's chapters use ``compare``: the difference of means with
 a bootstrap 95% interval and Welch's t-test; with three seeds an interval is wide, and the
 verdict says "no detectable difference" unless the interval excludes zero and Welch's p is
 below 0.05.
@@ -20,6 +21,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from eecl_lite.statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
+
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
            "holm", "holm_family", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
@@ -30,62 +33,6 @@ HELD_STEPS = 20
 #: robosuite's own SAC benchmark on Lift (Panda, OSC_POSE, horizon 500, dense reward, 20 Hz,
 #: hard_reset=False, 5 seeds): mean evaluation return by environment step, from its progress.csv files.
 SAC_ANCHOR = {100_000: 185.0, 500_000: 331.0, 1_000_000: 423.0}
-
-
-def iqm(values: Sequence[float]) -> float:
-    """Interquartile mean: the mean of the middle 50% (scipy's trim_mean with 25% cut at each end)."""
-    return float(stats.trim_mean(np.asarray(values, dtype=float), 0.25))
-
-
-def iqm_difference(a: Sequence[float], b: Sequence[float], n_boot: int = 10_000, seed: int = 0, paired: bool = False) -> dict[str, float]:
-    """IQM(b) - IQM(a) with a 95% stratified bootstrap interval: runs are resampled within each
-    method (``paired``: seed pairs are resampled together, for methods that share seeds)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    rng = np.random.default_rng(seed)
-    if paired:
-        if len(a) != len(b):
-            raise ValueError(f"paired comparison needs one run of each method per seed, got {len(a)} and {len(b)}")
-        idx = rng.integers(0, len(a), (n_boot, len(a)))
-        boot = stats.trim_mean(b[idx], 0.25, axis=1) - stats.trim_mean(a[idx], 0.25, axis=1)
-    else:
-        boot = stats.trim_mean(rng.choice(b, (n_boot, len(b))), 0.25, axis=1) - stats.trim_mean(rng.choice(a, (n_boot, len(a))), 0.25, axis=1)
-    low, high = np.percentile(boot, [2.5, 97.5])
-    return {"diff": iqm(b) - iqm(a), "ci_low": float(low), "ci_high": float(high), "n_a": len(a), "n_b": len(b)}
-
-
-def probability_of_improvement(a: Sequence[float], b: Sequence[float]) -> float:
-    """P(a run of b scores higher than a run of a), ties counting half (rliable's definition)."""
-    a, b = np.asarray(a, dtype=float)[:, None], np.asarray(b, dtype=float)[None, :]
-    return float(np.mean((b > a) + 0.5 * (b == a)))
-
-
-def performance_profile(scores: Sequence[float], thresholds: Sequence[float]) -> np.ndarray:
-    """The fraction of runs scoring above each threshold."""
-    s = np.asarray(scores, dtype=float)[:, None]
-    return (s > np.asarray(thresholds, dtype=float)[None, :]).mean(axis=0)
-
-
-def min_detectable_effect(sd_a: float, sd_b: float, n_a: int, n_b: int, alpha: float = 0.05, power: float = 0.8) -> float:
-    """The smallest difference of means a two-sided test at ``alpha`` detects with ``power``,
-    given the seed-to-seed standard deviations and seed counts (normal approximation)."""
-    z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
-    return float(z * np.sqrt(sd_a**2 / n_a + sd_b**2 / n_b))
-
-
-def seeds_needed(sd: float, delta: float, alpha: float = 0.05, power: float = 0.8, minimum: int = 5) -> int:
-    """The plan's seed count: n = ceil(2 (z_{1-alpha/2} + z_power)^2 sd^2 / delta^2), never below ``minimum``."""
-    z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
-    return max(minimum, int(np.ceil(2 * z**2 * sd**2 / delta**2)))
-
-
-def holm(pvalues: Sequence[float]) -> np.ndarray:
-    """Holm's step-down adjusted p-values (family-wise error control), in the input's order."""
-    p = np.asarray(pvalues, dtype=float)
-    order = np.argsort(p)
-    adjusted = np.maximum.accumulate((len(p) - np.arange(len(p))) * p[order])
-    out = np.empty_like(p)
-    out[order] = np.minimum(adjusted, 1.0)
-    return out
 
 
 def held_success(eval_episodes: pd.DataFrame, steps: int = HELD_STEPS) -> pd.DataFrame:

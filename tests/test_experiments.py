@@ -50,3 +50,33 @@ def test_a_profile_field_no_run_config_has_is_refused_by_name(monkeypatch):
     with pytest.raises(TypeError, match="eval_episode"):
         experiments.base_config("misspelt")
     assert experiments.base_config("smoke").td3.start_steps == experiments.PROFILES["smoke"].start_steps  # a TD3 field passes too
+
+
+@pytest.mark.parametrize(
+    ("returns", "needed", "added"),
+    [
+        ({0: 116.6, 1: 193.4, 2: 75.3, 3: 270.0, 4: 150.0}, 94, (5, 6, 7, 8, 9)),  # a wide spread: capped at twice the seeds
+        ({0: 100.0, 1: 104.0, 2: 96.0, 3: 110.0, 4: 90.0}, 5, ()),  # a narrow one: the plan's five suffice
+        ({0: 100.0, 1: 115.0, 2: 85.0, 3: 110.0, 4: 90.0}, 7, (5, 6)),  # in between: the rule's own count
+        ({0: 116.6, 1: 193.4, 2: 75.3, 3: 270.0, 4: None}, None, ()),  # one seed short: nothing decided
+        ({0: 0.0, 1: 0.0, 2: 0.0, 3: 0.0, 4: 0.0}, None, ()),  # nothing learned: a 20% effect means nothing
+    ],
+)
+def test_seed_rule_adds_seeds_only_once_all_five_are_there_and_at_most_doubles_them(monkeypatch, returns, needed, added):
+    """Amendment 2 (book/plan.md): n from TD3's five seeds at 500k, extra seeds up to ten pairs."""
+    monkeypatch.setattr(experiments, "_returns_at", lambda configs, store, step: returns)
+    count = experiments.seed_count("study", "unused")
+    assert (count.step, count.needed, count.added) == (500_000, needed, added)
+    assert ("not computable" in count.sentence()) == (needed is None)
+    assert ("fewer than the rule asks for" in count.sentence()) == (needed is not None and needed > 10)  # the cap is said
+
+
+def test_added_seeds_come_last_as_td3_and_eecl_pairs_and_leave_every_other_run_id_alone():
+    before = experiments.long_study_runs("study")
+    after = experiments.long_study_runs("study", added_seeds=(5, 6))
+    assert after[: len(before)] == before
+    extension = after[len(before):]
+    assert [(g, c.method, c.seed, c.total_steps) for g, c in extension] == [("extension", m, s, 500_000) for s in (5, 6) for m in ("td3", "eecl")]
+    base = {c.replace(seed=0).run_id() for g, c in before if g == "primary"}
+    assert {c.replace(seed=0).run_id() for _, c in extension} <= base  # the primary runs' configs, on other seeds
+    assert experiments.long_study_runs("study", second_gate_passed=False, added_seeds=(5, 6)) == experiments.long_study_runs("study", False)

@@ -58,6 +58,14 @@ def test_seed_count_follows_the_plan_and_never_drops_below_five():
     assert min_detectable_effect(1.0, 1.0, 16, 16) == pytest.approx(0.99, abs=0.01)
 
 
+@pytest.mark.parametrize(("sd", "delta"), [(1.0, 0.0), (1.0, -2.0), (float("nan"), 1.0), (float("inf"), 1.0)])
+def test_seed_count_refuses_a_meaningless_effect_or_spread_by_name(sd, delta):
+    from eecl_lite.statistics import seeds_needed
+
+    with pytest.raises(ValueError, match="delta"):
+        seeds_needed(sd=sd, delta=delta)
+
+
 def test_performance_profile_is_the_fraction_above_each_threshold():
     from eecl_lite.report import performance_profile
 

@@ -132,7 +132,7 @@ def test_failed_gates_train_only_what_the_plan_releases(tmp_path):
 def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, second):
     """Gate failed at 200k: the pilot alone, 100k at a time, to 500k. Then, group after group and
     each seed by seed: td3/eecl seeds 2-4 at 500k unless the second gate is undecided, and the
-    rest of the headline and the ablations only if it passed."""
+    rest of the headline, the ablations and then the seeds amendment 2's rule adds only if it passed."""
     from eecl_lite import experiments, sweep as sweep_module
 
     calls = []
@@ -140,6 +140,8 @@ def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, seco
     monkeypatch.setattr(sweep_module, "is_paused", lambda store: False)
     monkeypatch.setattr(experiments, "_keep_milestone_policies", lambda *a: True)
     monkeypatch.setattr(experiments, "learning_gate", lambda profile, store, step=None: experiments.Gate(step or 200_000, "failed" if (step or 200_000) == 200_000 else second, {}))
+    counted = []  # amendment 2's seed rule, taken only after every other run (here: it adds seeds 5 and 6)
+    monkeypatch.setattr(experiments, "seed_count", lambda profile, store: counted.append(len(calls)) or experiments.SeedCount(500_000, {}, 7, (5, 6)))
     assert experiments.study_sweep("study", "unused", retry_failed=True) == 0
     pilot = {c.run_id() for g, c in experiments.study_runs() if g == "pilot"}
     strides = [200_000, 300_000, 400_000, 500_000]
@@ -152,13 +154,14 @@ def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, seco
     primary = later[0][0]
     assert [(c.method, c.seed, c.total_steps, c.eecl.standardize) for c in primary] == [(m, s, 500_000, False) for s in (2, 3, 4) for m in ("td3", "eecl")]
     if second == "failed":
-        assert len(later) == 1
+        assert len(later) == 1 and counted == []
         return
-    headline, ablations = later[1][0], later[2][0]
-    assert len(later) == 3 and len(headline) == 13 and all(c.total_steps == 500_000 for c in headline)
+    headline, ablations, extension = later[1][0], later[2][0], later[3][0]
+    assert counted == [4 + 3] and len(later) == 4 and len(headline) == 13 and all(c.total_steps == 500_000 for c in headline)
+    assert [(c.method, c.seed, c.total_steps) for c in extension] == [(m, s, 500_000) for s in (5, 6) for m in ("td3", "eecl")]
     assert [c.seed for c in headline] == sorted(c.seed for c in headline)  # seed by seed
     assert [c.run_id() for c in ablations] == [c.run_id() for g, c in experiments.study_runs() if g == "ablation"]
-    assert not ({c.run_id() for r in (primary, headline, ablations) for c in r} & pilot)
+    assert not ({c.run_id() for r in (primary, headline, ablations, extension) for c in r} & pilot)
 
 
 def test_workers_below_one_are_refused():
