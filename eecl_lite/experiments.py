@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from eecl_lite.config import EECLConfig, RunConfig, TD3Config
-from eecl_lite.statistics import iqm, min_detectable_effect, seeds_needed
+from eecl_lite.seed_statistics import iqm, min_detectable_effect, seeds_needed
 from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",

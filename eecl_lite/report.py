@@ -4,7 +4,7 @@ Each run contributes one number per metric (seeds are the unit of replication, n
 evaluation episodes). The study's comparisons follow its plan (book/plan.md): IQMs with
 stratified or paired bootstrap intervals, the probability of improvement, performance
 profiles, Holm's correction and the smallest detectable effect, computed in
-``eecl_lite.statistics`` (re-exported here for the chapters) and put into verdicts by
+``eecl_lite.seed_statistics`` (re-exported here for the chapters) and put into verdicts by
 ``paired_verdict`` and ``holm_family``. The quick profile's chapters use ``compare``: the difference of means with
 a bootstrap 95% interval and Welch's t-test; with three seeds an interval is wide, and the
 verdict says "no detectable difference" unless the interval excludes zero and Welch's p is
@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from eecl_lite.statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
+from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
            "holm", "holm_family", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]

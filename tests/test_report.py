@@ -60,7 +60,7 @@ def test_seed_count_follows_the_plan_and_never_drops_below_five():
 
 @pytest.mark.parametrize(("sd", "delta"), [(1.0, 0.0), (1.0, -2.0), (float("nan"), 1.0), (float("inf"), 1.0)])
 def test_seed_count_refuses_a_meaningless_effect_or_spread_by_name(sd, delta):
-    from eecl_lite.statistics import seeds_needed
+    from eecl_lite.seed_statistics import seeds_needed
 
     with pytest.raises(ValueError, match="delta"):
         seeds_needed(sd=sd, delta=delta)

@@ -4,7 +4,8 @@ IQMs with stratified or paired bootstrap intervals and the probability of improv
 rliable), performance profiles, the smallest detectable effect and the seed count it implies, and
 Holm's correction. Only numpy and scipy: the sweep applies the plan's seed rule with these too,
 so they sit below everything that trains or plots (``report`` builds the book's sentences and
-figures on them).
+figures on them). Not named ``statistics``: run as a script from this folder, that would
+shadow the standard library's module, which seaborn imports.
 """
 
 from __future__ import annotations
