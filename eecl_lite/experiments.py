@@ -39,7 +39,7 @@ from eecl_lite.seed_statistics import iqm, min_detectable_effect, seeds_needed
 from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
-           "study_runs", "long_study_runs", "current_study_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
+           "study_runs", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
            "EXTENSION_FACTOR", "study_sweep"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -138,7 +138,8 @@ def _seeds(profile: str, seeds: tuple[int, ...] | list[int] | None) -> tuple[int
 
 
 def comparison(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
-    """Chapter 4: TD3 against TD3+EECL (the paper's variant), every seed."""
+    """TD3 against TD3+EECL (the paper's variant), every seed: the quick profile's comparison
+    (chapters 3 and 5-7 read it; chapter 4 shows the study's, ``primary_runs``)."""
     base = base_config(profile)
     return [base.replace(method=m, seed=s) for m in ("td3", "eecl") for s in _seeds(profile, seeds)]
 
@@ -147,7 +148,7 @@ def ablation(knob: str, profile: str, values: tuple[float, ...] | list[float] | 
     """Chapters 5-7: TD3+EECL with one EECL knob varied over ``values``, every seed.
 
     The runs get the profile's ``ablation_steps``, except at the paper's value of the knob:
-    there the chapter-4 run is reused. Training never depends on the budget (evaluations do not
+    there the comparison's run is reused. Training never depends on the budget (evaluations do not
     touch the training random streams), so the first ``ablation_steps`` steps of that longer
     run are exactly the shorter run; ``budget`` tells readers where to cut its curve.
     """
@@ -257,6 +258,20 @@ def current_study_runs(profile: str, store: str | os.PathLike[str]) -> list[tupl
     return long_study_runs(profile, released, seed_count(profile, store).added if released else ())
 
 
+def headline_budget(profile: str, store: str | os.PathLike[str]) -> int:
+    """The headline's budget as the plan defines it now: the profile's, or the pilot's once the
+    learning gate has failed at the milestone (amendment 1)."""
+    return pilot_budget(profile) if learning_gate(profile, store).verdict == "failed" else _profile(profile).total_steps
+
+
+def primary_runs(profile: str, store: str | os.PathLike[str]) -> list[RunConfig]:
+    """The primary comparison's runs as the plan defines them now: TD3 and the paper's TD3+EECL
+    (raw states, the paper's ε), every headline seed, compared at ``headline_budget``. Amendment 2's added
+    seeds are not among them: the plan analyses them apart, once all have finished."""
+    return [c for g, c in current_study_runs(profile, store)
+            if g in ("pilot", "primary", "headline") and c.method in ("td3", "eecl") and not c.eecl.standardize]  # fmt: skip
+
+
 #: The plan's learning gate (book/plan.md): both TD3 pilot seeds score at least this much.
 GATE_RETURN = 100.0
 
@@ -317,24 +332,30 @@ class SeedCount:
     returns: dict[int, float | None]
     needed: int | None
     added: tuple[int, ...]
+    sd: float | None = None
+    """TD3's seed-to-seed standard deviation there (ddof 1; None until ``needed`` is known)."""
+    centre: float | None = None
+    """TD3's IQM there, the base of the 20% effect (None until ``needed`` is known)."""
+
+    def __post_init__(self) -> None:
+        if self.needed is not None and (self.sd is None or self.centre is None):
+            raise ValueError(f"SeedCount: a decided count ({self.needed} seeds) needs the sd and centre it came from")
 
     def sentence(self) -> str:
         if self.needed is None:
             missing = [s for s, v in self.returns.items() if v is None]
             why = f"TD3 seed{'s' if len(missing) > 1 else ''} {', '.join(map(str, missing))} not there yet" if missing else "TD3's IQM there is not positive"
             return f"**Seed count at {self.step:,} steps: not computable yet** ({why})."
-        scores = [v for v in self.returns.values() if v is not None]
-        text = (f"**Seed count at {self.step:,} steps:** TD3's {len(scores)} seeds have a standard deviation of "
-                f"{float(np.std(scores, ddof=1)):.1f} around an IQM of {iqm(scores):.1f}, so detecting a 20% effect at α = 0.05 "
+        text = (f"**Seed count at {self.step:,} steps:** TD3's {len(self.returns)} seeds have a standard deviation of "
+                f"{self.sd:.1f} around an IQM of {self.centre:.1f}, so detecting a 20% effect at α = 0.05 "
                 f"with power 0.8 needs {self.needed} seeds per method.")
         if self.added:
             pairs = len(self.returns) + len(self.added)
             text += (f" Amendment 2 adds {seed_list(self.added)} of TD3 and TD3+EECL ({pairs} pairs in all, at most "
                      f"{EXTENSION_FACTOR}× the plan's), after every other run of the plan has finished or failed.")
             if pairs < self.needed:
-                sd = float(np.std(scores, ddof=1))
                 text += (f" That is fewer than the rule asks for: with TD3's spread for both methods, {pairs} pairs detect a "
-                         f"difference of about {min_detectable_effect(sd, sd, pairs, pairs):.1f}, not {0.2 * iqm(scores):.1f}.")
+                         f"difference of about {min_detectable_effect(self.sd, self.sd, pairs, pairs):.1f}, not {0.2 * self.centre:.1f}.")
         else:
             text += " The plan's seeds suffice; amendment 2 adds none."
         return text
@@ -359,9 +380,10 @@ def seed_count(profile: str, store: str | os.PathLike[str]) -> SeedCount:
     scores = [v for v in returns.values() if v is not None]
     if len(scores) < len(returns) or iqm(scores) <= 0:
         return SeedCount(step, returns, None, ())
-    needed = seeds_needed(float(np.std(scores, ddof=1)), 0.2 * iqm(scores))
+    sd, centre = float(np.std(scores, ddof=1)), iqm(scores)
+    needed = seeds_needed(sd, 0.2 * centre)
     more = min(needed, EXTENSION_FACTOR * len(p.seeds)) - len(p.seeds)
-    return SeedCount(step, returns, needed, tuple(range(max(p.seeds) + 1, max(p.seeds) + 1 + max(0, more))))
+    return SeedCount(step, returns, needed, tuple(range(max(p.seeds) + 1, max(p.seeds) + 1 + max(0, more))), sd, centre)
 
 
 def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> int:

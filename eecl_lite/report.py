@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "holm_family", "PrimaryComparison", "primary_comparison", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -137,6 +137,27 @@ def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None
         ax.set_title(title)
     ax.grid(alpha=0.3)
     return ax
+
+
+def show_replay(frames: list[np.ndarray], title: str, stills_title: str) -> None:
+    """An evaluation episode on a page: an animated GIF captioned ``title`` (any browser plays
+    it, no codec needed) and a strip of six evenly spaced stills titled ``stills_title``."""
+    import base64
+    import html
+
+    import matplotlib.pyplot as plt
+    from IPython.display import HTML, display
+
+    from eecl_lite.video import frame_strip, gif_bytes
+
+    gif = base64.b64encode(gif_bytes(frames, fps=10)).decode()
+    caption = html.escape(title)
+    display(HTML(f'<figure><img src="data:image/gif;base64,{gif}" alt="{caption}" width="320"><figcaption>{caption}</figcaption></figure>'))
+    fig, ax = plt.subplots(figsize=(10, 1.9))
+    ax.imshow(frame_strip(frames, 6))
+    ax.set_axis_off()
+    ax.set_title(stills_title, fontsize=9)
+    plt.show()
 
 
 def plot_knob(runs: pd.DataFrame, knob: str, metric: str = "final", ax=None, baseline: float | None = None, label: str | None = None):
@@ -252,6 +273,80 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     better, worse = (lo > 0, hi < 0) if higher_is_better else (hi < 0, lo > 0)
     verdict = "better" if better else "worse" if worse else "inconclusive"
     return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
+
+
+#: The plan's primary comparison needs this many seed pairs for a verdict (book/plan.md).
+PRIMARY_PAIRS = 5
+
+
+@dataclass(frozen=True)
+class PrimaryComparison:
+    """The plan's primary comparison at one budget: TD3 (``td3``) against the paper's TD3+EECL
+    (``eecl``), mean evaluation return there on the ``seeds`` both reached, in seed order; the
+    paired IQM difference (TD3+EECL minus TD3) with its paired stratified bootstrap interval, the
+    probability of improvement, and the smallest difference of means these seeds can detect."""
+
+    budget: int
+    seeds: tuple[int, ...]
+    td3: np.ndarray
+    eecl: np.ndarray
+    diff: float
+    ci_low: float
+    ci_high: float
+    p_improvement: float
+    mde: float
+
+    @property
+    def direction(self) -> str:
+        """"EECL helps" or "EECL hurts" only when the interval excludes zero, else "inconclusive"."""
+        return "EECL helps" if self.ci_low > 0 else "EECL hurts" if self.ci_high < 0 else "inconclusive"
+
+    def verdict(self, gate: str | None, first_budget: int) -> str:
+        """The plan's verdict at this budget, given the learning gate's verdict there (None: an
+        early view, never a verdict). It needs ``PRIMARY_PAIRS`` pairs and a passed gate; at a
+        headline moved past ``first_budget`` (amendment 1) a failed gate is stated beside it."""
+        pairs = len(self.seeds)
+        if gate is None:
+            return "No verdict (an early view)"
+        decided = self.direction[0].upper() + self.direction[1:]
+        if pairs >= PRIMARY_PAIRS and gate == "passed":
+            return decided
+        if pairs >= PRIMARY_PAIRS and gate == "failed" and self.budget != first_budget:
+            return f"{decided}, on a TD3 that failed the learning gate at {self.budget:,} steps"
+        reasons = [f"the plan asks for {PRIMARY_PAIRS} seed pairs, not {pairs}"] if pairs < PRIMARY_PAIRS else []
+        reasons += ({"failed": [f"the learning gate at {self.budget:,} steps failed"],
+                     "undecided": [f"the learning gate at {self.budget:,} steps is not decided yet"]}.get(gate, []))  # fmt: skip
+        return f"No verdict yet ({'; '.join(reasons)}); what the data say so far"
+
+    def sentence(self, what: str, verdict: str) -> str:
+        """The comparison in one paragraph, opening with ``what`` and ``verdict`` in bold."""
+        text = (f"**{what}, {self.budget:,} steps. {verdict}** on {len(self.seeds)} paired seeds: IQM TD3 {iqm(self.td3):.1f}, "
+                f"TD3+EECL {iqm(self.eecl):.1f}, difference {self.diff:+.1f} (95% paired stratified bootstrap CI "
+                f"[{self.ci_low:.1f}, {self.ci_high:.1f}]); P(TD3+EECL > TD3) = {self.p_improvement:.2f}. With this spread and "
+                f"seed count the smallest detectable difference of means (α = 0.05, power 0.8) is {self.mde:.1f}.")
+        if len(self.seeds) < PRIMARY_PAIRS:
+            text += f" With {len(self.seeds)} seed pairs the bootstrap interval is little more than the spread of the paired differences."
+        if self.budget in SAC_ANCHOR:
+            text += (f" For scale, robosuite's SAC benchmark averages {SAC_ANCHOR[self.budget]:.0f} at {self.budget:,} steps "
+                     "(5 seeds, its own runs, not this project's).")
+        return text
+
+
+def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | None:
+    """The plan's primary comparison at ``budget`` from evaluation rows of TD3 and TD3+EECL runs
+    (columns ``method``, ``seed``, ``step``, ``return_mean``), on the seeds where both methods
+    have an evaluation there; None when fewer than two seeds do (nothing to pair)."""
+    at = evals[evals["step"] == budget]
+    by = {m: at[at["method"] == m].set_index("seed")["return_mean"] for m in ("td3", "eecl")}
+    if by["td3"].index.has_duplicates or by["eecl"].index.has_duplicates:
+        raise ValueError(f"primary_comparison: more than one run of a method per seed at step {budget:,}")
+    seeds = tuple(sorted(set(by["td3"].index) & set(by["eecl"].index)))
+    if len(seeds) < 2:
+        return None
+    a, b = by["td3"].loc[list(seeds)].to_numpy(float), by["eecl"].loc[list(seeds)].to_numpy(float)
+    d = iqm_difference(a, b, paired=True)
+    mde = min_detectable_effect(a.std(ddof=1), b.std(ddof=1), len(a), len(b))
+    return PrimaryComparison(budget, seeds, a, b, d["diff"], d["ci_low"], d["ci_high"], probability_of_improvement(a, b), mde)
 
 
 def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]], alpha: float = 0.05) -> pd.DataFrame:

@@ -131,3 +131,42 @@ def test_the_secondary_family_is_holm_corrected_together_and_skips_what_cannot_b
     assert (tested["p_holm"] >= tested["p"]).all()
     lower = holm_family({"x": (clear, a)})
     assert lower["verdict"].iloc[0] == "b lower" and lower["diff"].iloc[0] < 0
+
+
+def _evals(scores: dict[str, dict[int, float]], step: int = 500) -> pd.DataFrame:
+    return pd.DataFrame([{"method": m, "seed": s, "step": step, "return_mean": v} for m, by in scores.items() for s, v in by.items()])
+
+
+def test_the_primary_comparison_pairs_seeds_and_names_a_direction_only_when_the_interval_excludes_zero():
+    from eecl_lite.report import iqm_difference, primary_comparison
+
+    td3 = {0: 10.0, 1: 20.0, 2: 30.0, 3: 40.0, 4: 50.0}
+    better = {s: v + 10 + s for s, v in td3.items()} | {7: 999.0}  # seed 7 has no TD3 run: not paired
+    result = primary_comparison(_evals({"td3": td3, "eecl": better}), 500)
+    assert result.seeds == (0, 1, 2, 3, 4) and result.direction == "EECL helps"
+    assert result.diff == iqm_difference(list(td3.values()), [better[s] for s in td3], paired=True)["diff"]
+    assert result.verdict("passed", 200) == "EECL helps"
+    assert result.verdict(None, 200).startswith("No verdict (an early view)")
+    assert result.verdict("failed", 200).startswith("EECL helps, on a TD3 that failed the learning gate at 500 steps")
+    assert "failed" in result.verdict("failed", 500) and result.verdict("failed", 500).startswith("No verdict yet")
+    four = primary_comparison(_evals({"td3": td3, "eecl": {s: better[s] for s in range(4)}}), 500)
+    assert "the plan asks for 5 seed pairs, not 4" in four.verdict("passed", 200)
+    assert "little more than the spread" in four.sentence("x", "y") and "SAC" not in four.sentence("x", "y")
+    mixed = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 12.0, 2: 35.0, 3: 33.0, 4: 58.0}}), 500)
+    assert mixed.direction == "inconclusive" and mixed.verdict("passed", 200) == "Inconclusive"
+    worse = primary_comparison(_evals({"eecl": td3, "td3": better}), 500)
+    assert worse.direction == "EECL hurts" and worse.diff < 0
+    undecided = four.verdict("undecided", 200)
+    assert "not 4" in undecided and "the learning gate at 500 steps is not decided yet" in undecided
+    at_anchor = primary_comparison(_evals({"td3": td3, "eecl": better}, step=500_000), 500_000)
+    assert "SAC benchmark averages 331 at 500,000 steps" in at_anchor.sentence("x", "y")
+    assert primary_comparison(_evals({"td3": td3, "eecl": {0: 1.0}}), 500) is None  # one pair: nothing to compare
+    assert primary_comparison(_evals({"td3": td3, "eecl": better}), 400) is None  # no evaluation at that step
+
+
+def test_the_primary_comparison_refuses_two_runs_of_a_method_on_one_seed():
+    from eecl_lite.report import primary_comparison
+
+    twice = pd.concat([_evals({"td3": {0: 1.0, 1: 2.0}, "eecl": {0: 1.0, 1: 2.0}}), _evals({"td3": {0: 5.0}})])
+    with pytest.raises(ValueError, match="more than one run of a method per seed at step 500"):
+        primary_comparison(twice, 500)

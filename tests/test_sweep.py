@@ -141,7 +141,7 @@ def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, seco
     monkeypatch.setattr(experiments, "_keep_milestone_policies", lambda *a: True)
     monkeypatch.setattr(experiments, "learning_gate", lambda profile, store, step=None: experiments.Gate(step or 200_000, "failed" if (step or 200_000) == 200_000 else second, {}))
     counted = []  # amendment 2's seed rule, taken only after every other run (here: it adds seeds 5 and 6)
-    monkeypatch.setattr(experiments, "seed_count", lambda profile, store: counted.append(len(calls)) or experiments.SeedCount(500_000, {}, 7, (5, 6)))
+    monkeypatch.setattr(experiments, "seed_count", lambda profile, store: counted.append(len(calls)) or experiments.SeedCount(500_000, {}, 7, (5, 6), 30.0, 100.0))
     assert experiments.study_sweep("study", "unused", retry_failed=True) == 0
     pilot = {c.run_id() for g, c in experiments.study_runs() if g == "pilot"}
     strides = [200_000, 300_000, 400_000, 500_000]
