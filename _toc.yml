@@ -6,8 +6,8 @@ chapters:
   - file: book/02_td3
   - file: book/03_eecl
   - file: book/plan
-  - file: book/11_study
   - file: book/04_comparison
+  - file: book/11_study
   - file: book/05_ablation_threshold
   - file: book/06_ablation_scale
   - file: book/07_ablation_decay
