@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "primary_comparison", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "holm_family", "PrimaryComparison", "primary_comparison", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -137,6 +137,25 @@ def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None
         ax.set_title(title)
     ax.grid(alpha=0.3)
     return ax
+
+
+def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool = False, size: int = 160,
+                          every: int = 5) -> tuple[list[np.ndarray], float, pd.Series, str]:  # fmt: skip
+    """Replay a run's lower-median evaluation episode at ``step`` offscreen, from its final policy
+    (with ``checkpoint``: the policy saved at ``step``), from the same initial state and with the
+    same thread count as the run's evaluation. Returns the frames (every ``every``-th step), the
+    replayed return, the logged episode's row and the policy file used."""
+    from eecl_lite.store import load_eval_episodes, run_dir
+    from eecl_lite.video import load_policy, rollout_frames
+
+    ep = load_eval_episodes([config], store, partial=True)
+    ep = ep[ep["step"] == step].sort_values("return", kind="stable")
+    if ep.empty:
+        raise ValueError(f"{config.run_id()}: no evaluation episodes at step {step:,} to replay")
+    logged = ep.iloc[(len(ep) - 1) // 2]
+    folder, policy_step = run_dir(config, store), (step if checkpoint else None)
+    frames, ret = rollout_frames(folder, episode=int(logged["episode"]), size=size, every=every, step=policy_step)
+    return frames, ret, logged, load_policy(folder, policy_step)[2]
 
 
 def show_replay(frames: list[np.ndarray], title: str, stills_title: str) -> None:

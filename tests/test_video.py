@@ -78,3 +78,22 @@ def test_missing_checkpoint_policy_is_named(tmp_path):
         save_checkpoint_policy(folder, 123, tmp_path / "ckpt")
     with pytest.raises(FileNotFoundError, match="policy-123.npz"):
         load_policy(folder, 123)
+
+
+def test_the_median_episode_replayed_is_the_lower_median_of_the_logged_ones_and_matches_it(tmp_path):
+    """The pages' replays (chapters 4 and 11): which evaluation episode they show, and that its
+    return is the logged one; a step with no evaluation is refused by name."""
+    import pandas as pd
+    import pytest
+
+    from eecl_lite.report import replay_median_episode
+
+    config = RunConfig(env="Lift", method="td3", total_steps=200, eval_every=200, eval_episodes=4, horizon=40,
+                       observation_set="robosuite-1.4.0").replace(start_steps=100, hidden_sizes=(32, 32), batch_size=16)  # fmt: skip
+    folder = train(config, tmp_path)
+    logged = pd.read_csv(folder / "eval_episodes.csv", float_precision="round_trip").query("step == 200").sort_values("return", kind="stable")
+    frames, ret, row, used = replay_median_episode(config, tmp_path, 200, size=32, every=20)
+    assert int(row["episode"]) == int(logged.iloc[1]["episode"])  # the lower of the two middle ones of four
+    assert ret == row["return"] and used == "policy.pt" and len(frames) == 1 + 40 // 20
+    with pytest.raises(ValueError, match="no evaluation episodes at step 100"):
+        replay_median_episode(config, tmp_path, 100)
