@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "primary_comparison", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -280,6 +280,13 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, table, versus, "\n".join(lines))
 
 
+def interval_side(ci_low: float, ci_high: float, higher_is_better: bool = True) -> str:
+    """The plan's one rule for a direction: "better" or "worse" only when the interval of the
+    difference (b minus a) excludes zero, else "inconclusive"."""
+    better, worse = (ci_low > 0, ci_high < 0) if higher_is_better else (ci_high < 0, ci_low > 0)
+    return "better" if better else "worse" if worse else "inconclusive"
+
+
 def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: bool = True, min_seeds: int = 5) -> dict[str, Any]:
     """The plan's verdict on method b against a over paired seeds: the IQM difference with its
     paired bootstrap interval, and "b better" / "b worse" only when the interval excludes zero,
@@ -288,14 +295,39 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     keep = np.isfinite(a) & np.isfinite(b)  # a pair with a missing value says nothing
     a, b = a[keep], b[keep]
     d = iqm_difference(a, b, paired=True)
-    lo, hi = d["ci_low"], d["ci_high"]
-    better, worse = (lo > 0, hi < 0) if higher_is_better else (hi < 0, lo > 0)
-    verdict = "better" if better else "worse" if worse else "inconclusive"
+    verdict = interval_side(d["ci_low"], d["ci_high"], higher_is_better)
     return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
 
 
 #: The plan's primary comparison needs this many seed pairs for a verdict (book/plan.md).
 PRIMARY_PAIRS = 5
+
+
+#: The paper's first claim (a higher return with EECL), as the primary comparison's direction leaves it.
+CLAIM = {"EECL helps": "supported", "EECL hurts": "contradicted", "inconclusive": "not shown", None: "not decided yet"}
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """What the plan lets the primary comparison say at its budget. ``decided`` is the direction it
+    states ("EECL helps", "EECL hurts" or "inconclusive"), None where it states none (an early
+    view, too few pairs, a learning gate failed or undecided at the planned budget); ``caveat`` is
+    said beside a decided direction (a gate failed at a headline moved by amendment 1); ``text``
+    is the verdict as a page prints it."""
+
+    decided: str | None
+    caveat: str
+    text: str
+
+    @property
+    def claim(self) -> str:
+        """The paper's first claim by this verdict: "supported", "contradicted", "not shown" or
+        "not decided yet", with the caveat beside a direction."""
+        word = CLAIM[self.decided]
+        return f"{word}, {self.caveat}" if self.caveat and self.decided in ("EECL helps", "EECL hurts") else word
+
+    def __str__(self) -> str:
+        return self.text
 
 
 @dataclass(frozen=True)
@@ -318,26 +350,27 @@ class PrimaryComparison:
     @property
     def direction(self) -> str:
         """"EECL helps" or "EECL hurts" only when the interval excludes zero, else "inconclusive"."""
-        return "EECL helps" if self.ci_low > 0 else "EECL hurts" if self.ci_high < 0 else "inconclusive"
+        return {"better": "EECL helps", "worse": "EECL hurts", "inconclusive": "inconclusive"}[interval_side(self.ci_low, self.ci_high)]
 
-    def verdict(self, gate: str | None, first_budget: int) -> str:
+    def verdict(self, gate: str | None, first_budget: int) -> Verdict:
         """The plan's verdict at this budget, given the learning gate's verdict there (None: an
         early view, never a verdict). It needs ``PRIMARY_PAIRS`` pairs and a passed gate; at a
         headline moved past ``first_budget`` (amendment 1) a failed gate is stated beside it."""
         pairs = len(self.seeds)
         if gate is None:
-            return "No verdict (an early view)"
-        decided = self.direction[0].upper() + self.direction[1:]
+            return Verdict(None, "", "No verdict (an early view)")
+        named = self.direction[0].upper() + self.direction[1:]
         if pairs >= PRIMARY_PAIRS and gate == "passed":
-            return decided
+            return Verdict(self.direction, "", named)
         if pairs >= PRIMARY_PAIRS and gate == "failed" and self.budget != first_budget:
-            return f"{decided}, on a TD3 that failed the learning gate at {self.budget:,} steps"
+            caveat = f"on a TD3 that failed the learning gate at {self.budget:,} steps"
+            return Verdict(self.direction, caveat, f"{named}, {caveat}")
         reasons = [f"the plan asks for {PRIMARY_PAIRS} seed pairs, not {pairs}"] if pairs < PRIMARY_PAIRS else []
         reasons += ({"failed": [f"the learning gate at {self.budget:,} steps failed"],
                      "undecided": [f"the learning gate at {self.budget:,} steps is not decided yet"]}.get(gate, []))  # fmt: skip
-        return f"No verdict yet ({'; '.join(reasons)}); what the data say so far"
+        return Verdict(None, "", f"No verdict yet ({'; '.join(reasons)}); what the data say so far")
 
-    def sentence(self, what: str, verdict: str) -> str:
+    def sentence(self, what: str, verdict: Verdict | str) -> str:
         """The comparison in one paragraph, opening with ``what`` and ``verdict`` in bold."""
         text = (f"**{what}, {self.budget:,} steps. {verdict}** on {len(self.seeds)} paired seeds: IQM TD3 {iqm(self.td3):.1f}, "
                 f"TD3+EECL {iqm(self.eecl):.1f}, difference {self.diff:+.1f} (95% paired stratified bootstrap CI "
@@ -363,9 +396,9 @@ def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | 
     if len(seeds) < 2:
         return None
     a, b = by["td3"].loc[list(seeds)].to_numpy(float), by["eecl"].loc[list(seeds)].to_numpy(float)
-    d = iqm_difference(a, b, paired=True)
+    v = paired_verdict(a, b, min_seeds=PRIMARY_PAIRS)
     mde = min_detectable_effect(a.std(ddof=1), b.std(ddof=1), len(a), len(b))
-    return PrimaryComparison(budget, seeds, a, b, d["diff"], d["ci_low"], d["ci_high"], probability_of_improvement(a, b), mde)
+    return PrimaryComparison(budget, seeds, a, b, v["diff"], v["ci_low"], v["ci_high"], probability_of_improvement(a, b), mde)
 
 
 def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]], alpha: float = 0.05) -> pd.DataFrame:

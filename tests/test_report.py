@@ -145,18 +145,22 @@ def test_the_primary_comparison_pairs_seeds_and_names_a_direction_only_when_the_
     result = primary_comparison(_evals({"td3": td3, "eecl": better}), 500)
     assert result.seeds == (0, 1, 2, 3, 4) and result.direction == "EECL helps"
     assert result.diff == iqm_difference(list(td3.values()), [better[s] for s in td3], paired=True)["diff"]
-    assert result.verdict("passed", 200) == "EECL helps"
-    assert result.verdict(None, 200).startswith("No verdict (an early view)")
-    assert result.verdict("failed", 200).startswith("EECL helps, on a TD3 that failed the learning gate at 500 steps")
-    assert "failed" in result.verdict("failed", 500) and result.verdict("failed", 500).startswith("No verdict yet")
+    assert result.verdict("passed", 200).text == "EECL helps" and result.verdict("passed", 200).claim == "supported"
+    assert result.verdict(None, 200).text.startswith("No verdict (an early view)") and result.verdict(None, 200).decided is None
+    moved = result.verdict("failed", 200)  # a headline moved past the first budget states the failed gate beside it
+    assert moved.text.startswith("EECL helps, on a TD3 that failed the learning gate at 500 steps") and moved.decided == "EECL helps"
+    assert moved.claim == "supported, on a TD3 that failed the learning gate at 500 steps"
+    planned = result.verdict("failed", 500)
+    assert "failed" in planned.text and planned.text.startswith("No verdict yet") and planned.claim == "not decided yet"
     four = primary_comparison(_evals({"td3": td3, "eecl": {s: better[s] for s in range(4)}}), 500)
-    assert "the plan asks for 5 seed pairs, not 4" in four.verdict("passed", 200)
+    assert "the plan asks for 5 seed pairs, not 4" in four.verdict("passed", 200).text and four.verdict("passed", 200).decided is None
     assert "little more than the spread" in four.sentence("x", "y") and "SAC" not in four.sentence("x", "y")
     mixed = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 12.0, 2: 35.0, 3: 33.0, 4: 58.0}}), 500)
-    assert mixed.direction == "inconclusive" and mixed.verdict("passed", 200) == "Inconclusive"
+    assert mixed.direction == "inconclusive" and mixed.verdict("passed", 200).text == "Inconclusive"
+    assert mixed.verdict("passed", 200).claim == "not shown"
     worse = primary_comparison(_evals({"eecl": td3, "td3": better}), 500)
-    assert worse.direction == "EECL hurts" and worse.diff < 0
-    undecided = four.verdict("undecided", 200)
+    assert worse.direction == "EECL hurts" and worse.diff < 0 and worse.verdict("passed", 200).claim == "contradicted"
+    undecided = four.verdict("undecided", 200).text
     assert "not 4" in undecided and "the learning gate at 500 steps is not decided yet" in undecided
     at_anchor = primary_comparison(_evals({"td3": td3, "eecl": better}, step=500_000), 500_000)
     assert "SAC benchmark averages 331 at 500,000 steps" in at_anchor.sentence("x", "y")
