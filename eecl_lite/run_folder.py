@@ -31,7 +31,7 @@ from typing import Any, BinaryIO
 __all__ = [
     "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
-    "commit", "provenance", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
+    "commit", "provenance", "cpu_type", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
 ]  # fmt: skip
 
 #: Bumped by hand exactly when the golden run's hashes change on purpose
@@ -167,7 +167,7 @@ def provenance() -> dict[str, Any]:
     return {
         "versions": versions,
         "python": platform.python_version(),
-        "machine": f"{platform.system()} {platform.machine()}, {_cpu_model()}, {os.cpu_count()} cores",
+        "machine": f"{platform.system()} {cpu_type()}, {os.cpu_count()} cores",
         "torch_threads": torch.get_num_threads(),
         # Every thread pool loaded in the process (numpy's OpenBLAS, torch's OpenMP), as in effect.
         "thread_pools": sorted({f"{p['internal_api']}:{p['num_threads']}" for p in threadpool_info()}),
@@ -183,6 +183,13 @@ def _git(root: Path, *args: str) -> str | None:
     except (OSError, subprocess.TimeoutExpired):
         return None
     return out.stdout.strip() if out.returncode == 0 else None
+
+
+def cpu_type() -> str:
+    """The machine's architecture and CPU model, e.g. "x86_64, AMD EPYC". Bit-identical logs hold
+    per CPU type: float kernels differ between types (a run's first training episode, random
+    actions only, already differed in the sixth digit between an Intel Xeon and an AMD EPYC)."""
+    return f"{platform.machine()}, {_cpu_model()}"
 
 
 def _cpu_model() -> str:
