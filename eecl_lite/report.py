@@ -432,13 +432,18 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
 
 
 def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
-    """The sentence a results page opens with: which profile it shows, and how many of its runs
-    have finished (to which budget)."""
-    from eecl_lite.store import is_done
+    """The sentence a results page opens with: which profile it shows, how many of its runs have
+    finished (to which budget), and the CPU types that trained the started ones."""
+    from collections import Counter
+
+    from eecl_lite.store import is_done, trained_on
 
     done = sum(is_done(c, store) for c in configs)
     budgets = ", ".join(f"{b:,}" for b in sorted({c.total_steps for c in configs}))
     text = f"This page shows the **{profile}** profile: {done} of {len(configs)} runs finished (budget {budgets} steps)."
+    cpus = Counter(cpu for c in configs if (cpu := trained_on(c, store)))
+    if cpus:  # bit-reproducible on the CPU type that trained them (chapter 10)
+        text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."
     if not profile.startswith("study"):
         text += (" The study at the scale where TD3 learns Lift is the chapter 'The study: where it stands'; this page "
                  "moves to it once the study's runs have finished.")

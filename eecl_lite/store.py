@@ -23,7 +23,7 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 
 __all__ = ["run_dir", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
-           "load_results", "describe", "progress", "verify", "restarts"]  # fmt: skip
+           "load_results", "describe", "progress", "verify", "restarts", "trained_on"]  # fmt: skip
 
 
 def run_dir(config: RunConfig, store: str | os.PathLike[str]) -> Path:
@@ -168,6 +168,17 @@ def load_eval_episodes(configs: Iterable[RunConfig], store: str | os.PathLike[st
 def load_episodes(configs: Iterable[RunConfig], store: str | os.PathLike[str], partial: bool = False) -> pd.DataFrame:
     """All training-episode rows of the given runs, with their config fields."""
     return _load(configs, store, rf.EPISODES, partial)
+
+
+def trained_on(config: RunConfig, store: str | os.PathLike[str]) -> str | None:
+    """The CPU type that trained a run's current logs (``run_folder.cpu_type``'s form, from the
+    provenance its ``config.json`` recorded), or None before it started. Logs are bit-reproducible
+    on that type only."""
+    meta = run_dir(config, store) / rf.CONFIG
+    if not meta.exists():
+        return None
+    machine = json.loads(meta.read_text())["provenance"]["machine"]  # "<system> <arch>, <model>, <n> cores"
+    return machine.split(" ", 1)[-1].rsplit(",", 1)[0]
 
 
 def load_results(configs: Iterable[RunConfig], store: str | os.PathLike[str]) -> pd.DataFrame:

@@ -174,3 +174,22 @@ def test_the_primary_comparison_refuses_two_runs_of_a_method_on_one_seed():
     twice = pd.concat([_evals({"td3": {0: 1.0, 1: 2.0}, "eecl": {0: 1.0, 1: 2.0}}), _evals({"td3": {0: 5.0}})])
     with pytest.raises(ValueError, match="more than one run of a method per seed at step 500"):
         primary_comparison(twice, 500)
+
+
+def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
+    import json
+
+    from eecl_lite import RunConfig
+    from eecl_lite.report import page_note
+    from eecl_lite.store import trained_on
+
+    runs = [RunConfig(env="Lift", method="td3", seed=s) for s in range(4)]
+    for c, machine in zip(runs, ["Linux x86_64, Intel(R) Xeon(R) Processor, 2 cores", "Linux x86_64, AMD EPYC, 2 cores",
+                                 "Linux x86_64, AMD EPYC, 4 cores"]):  # fmt: skip
+        (tmp_path / c.run_id()).mkdir()
+        (tmp_path / c.run_id() / "config.json").write_text(json.dumps({"config": c.to_dict(), "provenance": {"machine": machine}}))
+    assert trained_on(runs[0], tmp_path) == "x86_64, Intel(R) Xeon(R) Processor" and trained_on(runs[3], tmp_path) is None
+    note = page_note(runs, tmp_path, "study")
+    assert "0 of 4 runs finished" in note
+    assert "Trained on x86_64, AMD EPYC (2 runs); x86_64, Intel(R) Xeon(R) Processor (1 run)." in note  # cores do not matter
+    assert "Trained on" not in page_note(runs[3:], tmp_path, "study")  # not started: nothing to name
