@@ -388,7 +388,7 @@ def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | 
     """The plan's primary comparison at ``budget`` from evaluation rows of TD3 and TD3+EECL runs
     (columns ``method``, ``seed``, ``step``, ``return_mean``), on the seeds where both methods
     have an evaluation there; None when fewer than two seeds do (nothing to pair)."""
-    at = evals[evals["step"] == budget]
+    at = evals[(evals["step"] == budget) & np.isfinite(evals["return_mean"])]  # a missing score pairs with nothing
     by = {m: at[at["method"] == m].set_index("seed")["return_mean"] for m in ("td3", "eecl")}
     if by["td3"].index.has_duplicates or by["eecl"].index.has_duplicates:
         raise ValueError(f"primary_comparison: more than one run of a method per seed at step {budget:,}")

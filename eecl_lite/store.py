@@ -171,14 +171,24 @@ def load_episodes(configs: Iterable[RunConfig], store: str | os.PathLike[str], p
 
 
 def trained_on(config: RunConfig, store: str | os.PathLike[str]) -> str | None:
-    """The CPU type that trained a run's current logs (``run_folder.cpu_type``'s form, from the
-    provenance its ``config.json`` recorded), or None before it started. Logs are bit-reproducible
-    on that type only."""
-    meta = run_dir(config, store) / rf.CONFIG
-    if not meta.exists():
-        return None
-    machine = json.loads(meta.read_text())["provenance"]["machine"]  # "<system> <arch>, <model>, <n> cores"
-    return machine.split(" ", 1)[-1].rsplit(",", 1)[0]
+    """The CPU type that trained a run's current logs (``run_folder.cpu_type``'s form), or None
+    before it started (or when its logs name none). Each process that trained it is a sitting
+    (``result.json``, else ``progress.json``); a run whose sittings ran on several types is named
+    "A then B", since its logs are then bit-reproducible on none of them. Runs without sittings
+    fall back to the provenance their ``config.json`` recorded at step 0."""
+    folder = run_dir(config, store)
+    machines: list[str] = []
+    for name in (rf.RESULT, rf.PROGRESS, rf.CONFIG):
+        try:
+            info = json.loads((folder / name).read_text())
+        except (OSError, ValueError):
+            continue  # not written yet, or torn by a crash (train resumes from the checkpoint)
+        found = [s.get("machine") for s in info.get("sittings", [])] if name != rf.CONFIG else [info.get("provenance", {}).get("machine")]
+        machines = [m for m in found if m]
+        if machines:
+            break
+    types = list(dict.fromkeys(m.split(" ", 1)[-1].rsplit(",", 1)[0] for m in machines))  # "<system> <arch>, <model>, <n> cores"
+    return " then ".join(types) or None
 
 
 def load_results(configs: Iterable[RunConfig], store: str | os.PathLike[str]) -> pd.DataFrame:

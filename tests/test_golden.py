@@ -18,9 +18,8 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from pathlib import Path
-
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -81,6 +80,8 @@ def merged(recorded: dict, cpu: str, hashes: dict, run_ids: dict) -> dict:
     """The golden file after ``--write`` on ``cpu``: a new algorithm version replaces every CPU
     type's hashes (theirs were for other numbers); the same version adds or keeps this type's,
     and refuses to change them (a change of bits needs a new version) or to mix run ids."""
+    if set(recorded.get("hashes", {})) & set(run_ids):
+        raise SystemExit("golden.json keeps its hashes by run name, not by CPU type: move them under the CPU type that recorded them")
     if recorded.get("algorithm_version") != ALGORITHM_VERSION:
         return {"algorithm_version": ALGORITHM_VERSION, "run_ids": run_ids, "hashes": {cpu: hashes}}
     if recorded["run_ids"] != run_ids:
@@ -100,6 +101,8 @@ def test_writing_the_golden_file_adds_a_cpu_type_and_refuses_to_change_one_witho
         merged(two, "cpu A", {"a": {"evals.csv": "3"}}, ids)
     with pytest.raises(SystemExit, match="ids changed"):
         merged(two, "cpu B", {"a": {"evals.csv": "2"}}, {"a": "Lift-td3-s0-1"})
+    with pytest.raises(SystemExit, match="by run name, not by CPU type"):
+        merged({**two, "hashes": {"a": {"evals.csv": "1"}}}, "cpu B", {"a": {"evals.csv": "2"}}, ids)
     older = {**two, "algorithm_version": ALGORITHM_VERSION - 1}
     assert merged(older, "cpu B", {"a": {"evals.csv": "4"}}, ids)["hashes"] == {"cpu B": {"a": {"evals.csv": "4"}}}
 

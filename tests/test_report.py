@@ -165,6 +165,8 @@ def test_the_primary_comparison_pairs_seeds_and_names_a_direction_only_when_the_
     at_anchor = primary_comparison(_evals({"td3": td3, "eecl": better}, step=500_000), 500_000)
     assert "SAC benchmark averages 331 at 500,000 steps" in at_anchor.sentence("x", "y")
     assert primary_comparison(_evals({"td3": td3, "eecl": {0: 1.0}}), 500) is None  # one pair: nothing to compare
+    gap = primary_comparison(_evals({"td3": td3, "eecl": better | {4: float("nan")}}), 500)  # a NaN score is no pair
+    assert gap.seeds == (0, 1, 2, 3) and np.isfinite([gap.mde, gap.p_improvement]).all()
     assert primary_comparison(_evals({"td3": td3, "eecl": better}), 400) is None  # no evaluation at that step
 
 
@@ -189,6 +191,12 @@ def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
         (tmp_path / c.run_id()).mkdir()
         (tmp_path / c.run_id() / "config.json").write_text(json.dumps({"config": c.to_dict(), "provenance": {"machine": machine}}))
     assert trained_on(runs[0], tmp_path) == "x86_64, Intel(R) Xeon(R) Processor" and trained_on(runs[3], tmp_path) is None
+    moved = RunConfig(env="Lift", method="eecl", seed=0)  # resumed on another CPU type: its sittings say so
+    (tmp_path / moved.run_id()).mkdir()
+    (tmp_path / moved.run_id() / "config.json").write_text("{torn")
+    (tmp_path / moved.run_id() / "progress.json").write_text(json.dumps({"sittings": [
+        {"machine": "Linux x86_64, Intel(R) Xeon(R) Processor, 2 cores"}, {"machine": "Linux x86_64, AMD EPYC, 2 cores"}]}))
+    assert trained_on(moved, tmp_path) == "x86_64, Intel(R) Xeon(R) Processor then x86_64, AMD EPYC"
     note = page_note(runs, tmp_path, "study")
     assert "0 of 4 runs finished" in note
     assert "Trained on x86_64, AMD EPYC (2 runs); x86_64, Intel(R) Xeon(R) Processor (1 run)." in note  # cores do not matter
