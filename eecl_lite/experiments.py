@@ -139,7 +139,7 @@ def _seeds(profile: str, seeds: tuple[int, ...] | list[int] | None) -> tuple[int
 
 def comparison(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
     """TD3 against TD3+EECL (the paper's variant), every seed: the quick profile's comparison
-    (chapters 3 and 5-7 read it; chapter 4 shows the study's, ``primary_runs``)."""
+    (the ablation pages read it; chapters 3, 4 and 11 show the study's)."""
     base = base_config(profile)
     return [base.replace(method=m, seed=s) for m in ("td3", "eecl") for s in _seeds(profile, seeds)]
 
