@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -156,6 +156,22 @@ def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool =
     folder, policy_step = run_dir(config, store), (step if checkpoint else None)
     frames, ret = rollout_frames(folder, episode=int(logged["episode"]), size=size, every=every, step=policy_step)
     return frames, ret, logged, load_policy(folder, policy_step)[2]
+
+
+def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str:
+    """How a replayed return compares with the one the run logged, as a caption says it:
+    "replayed exactly", or, on another CPU type than the one that trained the run, both returns
+    and both types (float kernels differ between types, so a long episode drifts apart). On the
+    same type a difference is a fault in the replay and raises."""
+    from eecl_lite.run_folder import cpu_type
+    from eecl_lite.store import trained_on
+
+    if replayed == logged:
+        return "replayed exactly"
+    trained, here = trained_on(config, store), cpu_type()
+    if trained is None or trained == here:
+        raise RuntimeError(f"{config.run_id()}: the replay returned {replayed!r}, the run logged {logged!r}, on the same CPU type ({here})")
+    return f"the run logged {logged:.1f} on {trained}; this replay ran on {here}, whose float kernels differ"
 
 
 def show_replay(frames: list[np.ndarray], title: str, stills_title: str) -> None:

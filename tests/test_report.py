@@ -201,3 +201,21 @@ def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
     assert "0 of 4 runs finished" in note
     assert "Trained on x86_64, AMD EPYC (2 runs); x86_64, Intel(R) Xeon(R) Processor (1 run)." in note  # cores do not matter
     assert "Trained on" not in page_note(runs[3:], tmp_path, "study")  # not started: nothing to name
+
+
+def test_a_replay_must_match_on_the_cpu_type_that_trained_the_run_and_names_both_types_elsewhere(tmp_path):
+    import json
+
+    from eecl_lite import RunConfig
+    from eecl_lite.report import replay_match
+    from eecl_lite.run_folder import cpu_type
+
+    here, there = RunConfig(env="Lift", method="td3", seed=0), RunConfig(env="Lift", method="td3", seed=1)
+    for c, machine in ((here, f"Linux {cpu_type()}, 2 cores"), (there, "Linux x86_64, Some Other CPU, 2 cores")):
+        (tmp_path / c.run_id()).mkdir()
+        (tmp_path / c.run_id() / "config.json").write_text(json.dumps({"config": c.to_dict(), "provenance": {"machine": machine}}))
+    assert replay_match(here, tmp_path, 105.25, 105.25) == "replayed exactly"
+    with pytest.raises(RuntimeError, match="on the same CPU type"):
+        replay_match(here, tmp_path, 105.04, 105.17)
+    said = replay_match(there, tmp_path, 105.04, 105.17)
+    assert "logged 105.2 on x86_64, Some Other CPU" in said and cpu_type() in said
