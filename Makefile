@@ -4,8 +4,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 PROFILE ?= quick
-# The chapters' own default is the quick profile (chapters 4 and 11 default to the study's, the
-# only one at their scale); only other profiles are injected (and shown).
+# The chapters' own default profile is what the book shows (the study's for every results
+# chapter, the quick one for the others); only another PROFILE than quick is injected (and shown).
 BOOK_PARAMS := $(if $(filter quick,$(PROFILE)),,-p profile $(PROFILE))
 # Chapters: MyST notebooks in book/chapters; executed copies go to book/*.ipynb (not committed).
 # book/chapters/ablation.md is one notebook executed once per EECL knob, each run a page.

@@ -39,7 +39,7 @@ from eecl_lite.seed_statistics import iqm, min_detectable_effect, seeds_needed
 from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
-           "study_runs", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
+           "study_runs", "STUDY_GRIDS", "study_ablation", "study_variants", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
            "EXTENSION_FACTOR", "study_sweep"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -205,6 +205,51 @@ def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
         runs += [("ablation", std.replace(seed=s, max_exploration_reward=r, total_steps=short)) for r in RMAX_GRID if r != 0.75]
         runs += [("ablation", std.replace(seed=s, reward_decay=g, total_steps=short)) for g in DECAY_GRID if g != 0.997]
     return runs
+
+
+#: The study's ablation grids (book/plan.md): epsilon on raw states of the authors' observation set
+#: (the paper's 0.1, then the radii where 50% and 10% of random-action states are novel); r_max and
+#: gamma_e at the selective radius on standardised states. The paper's value of each is its reference.
+STUDY_GRIDS: dict[str, tuple[float, ...]] = {"threshold": RAW_EPS_GRID, "max_exploration_reward": RMAX_GRID, "reward_decay": DECAY_GRID}
+
+
+def study_ablation(knob: str, profile: str, store: str | os.PathLike[str]) -> tuple[list[RunConfig], list[RunConfig]]:
+    """One ablation of the study as the plan defines it now: the TD3+EECL runs with ``knob`` over
+    ``STUDY_GRIDS[knob]`` and the TD3 runs of the same seeds (the first three), each seed by value.
+
+    At the paper's value the run is the headline's (its first ``ablation_steps`` steps are the
+    ablation's run; ``budget`` is where to cut it), elsewhere the ablation group's own run.
+    """
+    if knob not in STUDY_GRIDS:
+        raise ValueError(f"unknown EECL knob {knob!r}: choose one of {', '.join(STUDY_GRIDS)}")
+    base = base_config(profile)
+    centre = base.replace(method="eecl") if knob == "threshold" else base.replace(method="eecl", standardize=True, threshold=SELECTIVE_EPS_STD)
+    # the runs as the gates define them now come first, then the definitions they may not have released yet
+    defined = [c for _, c in current_study_runs(profile, store) + long_study_runs(profile) + study_runs(profile)]
+
+    def budgetless(c: RunConfig) -> dict[str, Any]:
+        return {k: v for k, v in c.identity().items() if k != "total_steps"}
+
+    def run(target: RunConfig) -> RunConfig:
+        return next(c for c in defined if budgetless(c) == budgetless(target))
+
+    seeds = _profile(profile).seeds[:3]
+    eecl = [run(centre.replace(seed=s, **{knob: v})) for v in STUDY_GRIDS[knob] for s in seeds]
+    return eecl, [run(base.replace(method="td3", seed=s)) for s in seeds]
+
+
+def study_variants(profile: str, store: str | os.PathLike[str]) -> list[RunConfig]:
+    """Chapter 8 on the study: the authors' code's variant (seeds 0-2) beside the paper's TD3+EECL
+    and TD3 on the same seeds, the headline's runs as the plan defines them now (the ones its gates
+    have not released yet as amendment 1 defines them)."""
+    seeds = _profile(profile).seeds[:3]
+    runs = [c for g, c in current_study_runs(profile, store) + long_study_runs(profile) if g in ("pilot", "primary", "headline")]
+    wanted = {(m, s) for m in ("td3", "eecl", "eecl-authors-code") for s in seeds}
+    found: dict[tuple[str, int], RunConfig] = {}
+    for c in runs:
+        if (c.method, c.seed) in wanted and not c.eecl.standardize:
+            found.setdefault((c.method, c.seed), c)
+    return [found[k] for k in sorted(found, key=lambda k: (k[1], ("td3", "eecl", "eecl-authors-code").index(k[0])))]
 
 
 def pilot_budget(profile: str = "study") -> int:

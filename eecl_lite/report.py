@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "LABELS"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -234,7 +234,8 @@ LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EE
 
 @dataclass
 class KnobStudy:
-    """The runs of one ablation, their per-run metrics, the table and the comparisons."""
+    """The runs of one ablation, their per-run metrics, the table and the comparisons: ``tests``
+    holds the page's comparisons, ``tests_about`` says in a sentence what they are."""
 
     knob: str
     paper_value: float
@@ -243,37 +244,63 @@ class KnobStudy:
     runs: pd.DataFrame
     td3_runs: pd.DataFrame
     table: pd.DataFrame
-    versus_td3: pd.DataFrame
+    tests: pd.DataFrame
+    tests_about: str
     conclusion: str
 
 
 def knob_runs(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> list:
-    """The runs one ablation reads: TD3+EECL with ``knob`` varied, and plain TD3 (train them with ``store.ensure``)."""
-    from eecl_lite.experiments import ablation, comparison
+    """The runs one ablation reads: TD3+EECL with ``knob`` varied, and plain TD3 (train them with
+    ``store.ensure``). On a study profile, the plan's runs as its gates define them now."""
+    from eecl_lite.experiments import STORES, ablation, comparison, study_ablation
 
+    if profile.startswith("study"):
+        eecl, td3 = study_ablation(knob, profile, STORES[profile])
+        return [c for c in eecl + td3 if (values is None or c.method == "td3" or getattr(c.eecl, knob) in values)
+                and (seeds is None or c.seed in seeds)]  # fmt: skip
     return ablation(knob, profile, values, seeds) + [c for c in comparison(profile, seeds) if c.method == "td3"]
 
 
 def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> KnobStudy:
-    """Analyse TD3+EECL with ``knob`` varied, against plain TD3, from finished runs (never trains)."""
+    """Analyse TD3+EECL with ``knob`` varied, against plain TD3, from the logs (never trains).
+
+    Runs longer than the ablation budget are cut there (their first steps are the shorter run);
+    on a study profile only runs whose logs reach the budget count, and the tests are the plan's
+    (``ablation_family``), otherwise each value against TD3 by ``compare``, Holm-corrected on the page."""
     from eecl_lite.config import EECLConfig
-    from eecl_lite.experiments import STORES, ablation, budget, comparison
+    from eecl_lite.experiments import STORES, budget
     from eecl_lite.store import load_episodes, load_evals
 
-    store = STORES[profile]
-    configs = ablation(knob, profile, values, seeds)
-    td3 = [c for c in comparison(profile, seeds) if c.method == "td3"]
-    # Runs longer than the ablation budget are cut there: their first steps are the shorter run.
-    steps = budget(profile)
-    evals, td3_evals, episodes = (df[df["step"] <= steps] for df in (load_evals(configs, store), load_evals(td3, store), load_episodes(configs, store)))
+    store, steps = STORES[profile], budget(profile)
+    configs = knob_runs(knob, profile, values, seeds)
+    eecl, td3 = [c for c in configs if c.method != "td3"], [c for c in configs if c.method == "td3"]
+    if profile.startswith("study"):  # the study's runs train for days: read what their logs hold
+        loaded = (_logged(load_evals, eecl, store), _logged(load_evals, td3, store), _logged(load_episodes, eecl, store))
+    else:
+        loaded = (load_evals(eecl, store), load_evals(td3, store), load_episodes(eecl, store))
+    evals, td3_evals, episodes = (df[df["step"] <= steps] for df in loaded)
+    if profile.startswith("study"):  # a run still short of the budget has no score there yet
+        evals, td3_evals = (df[df.groupby("run_id")["step"].transform("max") == steps] for df in (evals, td3_evals))
+        episodes = episodes[episodes["run_id"].isin(set(evals["run_id"]))]
     runs, td3_runs = per_run(evals, [knob]), per_run(td3_evals, [])
-    table = summary_table(runs, [knob])
+    paper_value = getattr(EECLConfig(), knob)
+    if profile.startswith("study"):
+        family = ablation_family(profile)
+        tests = family[family["knob"] == knob].drop(columns="knob").reset_index(drop=True)
+        tested = int(family["p_holm"].notna().sum())
+        about = (f"each value against the paper's {paper_value:.4g}, paired by seed: the IQM difference of the evaluation return at "
+                 f"{steps:,} steps with its 95% paired bootstrap interval and a paired t-test, Holm-corrected across the plan's "
+                 f"{len(family)} ablation tests ({tested} computable so far)")
+        lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
+                                              f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs"
+                                              if np.isfinite(r.p_holm) else f"not yet computable ({r.pairs} seed pairs have reached {steps:,} steps)")
+                 for r in tests.itertuples()]  # fmt: skip
+        return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, summary_table(runs, [knob]), tests, about, "\n".join(lines))
     rows = []
     for value, g in runs.groupby(knob):
         for metric in ("final", "auc"):
             rows.append({knob: value, "metric": metric, **compare(td3_runs[metric].to_numpy(), g[metric].to_numpy())})
     versus = pd.DataFrame(rows)
-    paper_value = getattr(EECLConfig(), knob)
     values = sorted(runs[knob].unique())
     lo_v, hi_v = values[0], values[-1]
     spread = compare(runs.loc[runs[knob] == lo_v, "final"].to_numpy(), runs.loc[runs[knob] == hi_v, "final"].to_numpy())
@@ -293,7 +320,69 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     lines.append("- " + verdict(family[-1], f"{knob} = {hi_v:g} vs {knob} = {lo_v:g} (the ends of the grid)"))
     stats_cols = ["diff", "ci_low", "ci_high", "p_welch", "p_holm"]
     versus[stats_cols] = versus[stats_cols].round(3)  # rounded for display only, after the lookups above
-    return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, table, versus, "\n".join(lines))
+    about = "each value against plain TD3 (difference of means, TD3+EECL minus TD3, with its 95% bootstrap interval over seeds and Welch's p)"
+    return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, summary_table(runs, [knob]), versus, about, "\n".join(lines))
+
+
+def _logged(load: Any, configs: Sequence[Any], store: Any) -> pd.DataFrame:
+    """``load`` (``store.load_evals`` or ``load_episodes``) on the runs that have started, with the
+    prefix their logs hold for unfinished ones; no rows if none has."""
+    from eecl_lite.store import config_columns, progress
+
+    started = [c for c in configs if progress(c, store) > 0]
+    if started:
+        return load(started, store, partial=True)
+    names = list(config_columns(configs[0])) if configs else ["run_id", "seed"]
+    return pd.DataFrame(columns=[*names, "step", "return_mean", "success_rate", "finished"])  # the columns the pages group by
+
+
+#: How the pages write each EECL knob.
+KNOB_SYMBOLS = {"threshold": "ε", "max_exploration_reward": "r_max", "reward_decay": "γ_e"}
+
+
+def run_label(config: Any) -> str:
+    """A run's method as the pages name it, with every EECL knob it sets away from the paper's
+    value, e.g. "TD3+EECL (paper), standardised ε = 2.4, r_max = 0.25"; TD3 has no knobs."""
+    from eecl_lite.config import EECLConfig
+
+    label = LABELS.get(config.method, config.method)
+    if config.method == "td3":
+        return label
+    paper, e = EECLConfig(), config.eecl
+    parts = [f"standardised ε = {e.threshold:.4g}"] if e.standardize else []
+    parts += [f"{KNOB_SYMBOLS[k]} = {getattr(e, k):.4g}" for k in KNOB_SYMBOLS
+              if getattr(e, k) != getattr(paper, k) and not (k == "threshold" and e.standardize)]  # fmt: skip
+    return ", ".join([label, *parts])
+
+
+def ablation_family(profile: str, store: Any = None) -> pd.DataFrame:
+    """The plan's ablation tests (book/plan.md, comparison 3) as one Holm family: for every knob,
+    each other value of its study grid against the paper's value, paired by seed, on the mean
+    evaluation return at the ablation budget of the runs whose logs reach it (``holm_family``).
+    ``store``: the profile's own (``experiments.STORES``) unless given."""
+    from eecl_lite.config import EECLConfig
+    from eecl_lite.experiments import STORES, STUDY_GRIDS, budget, study_ablation
+    from eecl_lite.store import load_evals
+
+    store, steps = store or STORES[profile], budget(profile)
+    comparisons, which = {}, []
+    for knob, grid in STUDY_GRIDS.items():
+        eecl, _ = study_ablation(knob, profile, store)
+        at = _logged(load_evals, eecl, store)
+        at = at[at["step"] == steps].set_index("seed")
+        paper = getattr(EECLConfig(), knob)
+        score = {v: at.loc[at[knob] == v, "return_mean"] for v in grid}
+        for v in grid:
+            if v == paper:
+                continue
+            seeds = sorted(set(score[v].index) & set(score[paper].index))
+            name = f"{KNOB_SYMBOLS[knob]} = {v:.4g} (b) against {paper:.4g} (a)"
+            comparisons[name] = (score[paper].loc[seeds].to_numpy(), score[v].loc[seeds].to_numpy())
+            which.append((knob, v))
+    table = holm_family(comparisons)
+    table.insert(0, "knob", [k for k, _ in which])
+    table.insert(1, "value", [v for _, v in which])
+    return table
 
 
 def interval_side(ci_low: float, ci_high: float, higher_is_better: bool = True) -> str:

@@ -168,6 +168,7 @@ def provenance() -> dict[str, Any]:
         "versions": versions,
         "python": platform.python_version(),
         "machine": f"{platform.system()} {cpu_type()}, {os.cpu_count()} cores",
+        "cpu_type": cpu_type(),  # what bit-identical logs hold on (the machine line above says it for people)
         "torch_threads": torch.get_num_threads(),
         # Every thread pool loaded in the process (numpy's OpenBLAS, torch's OpenMP), as in effect.
         "thread_pools": sorted({f"{p['internal_api']}:{p['num_threads']}" for p in threadpool_info()}),
@@ -190,6 +191,16 @@ def cpu_type() -> str:
     per CPU type: float kernels differ between types (a run's first training episode, random
     actions only, already differed in the sixth digit between an Intel Xeon and an AMD EPYC)."""
     return f"{platform.machine()}, {_cpu_model()}"
+
+
+def recorded_cpu_type(record: dict[str, Any]) -> str | None:
+    """The CPU type a provenance or sitting record names: its ``cpu_type``, or, in records written
+    before that field existed, the type within its ``machine`` line ("<system> <arch>, <model>, <n>
+    cores"); None if it names neither."""
+    if record.get("cpu_type"):
+        return str(record["cpu_type"])
+    machine = record.get("machine")
+    return machine.split(" ", 1)[-1].rsplit(",", 1)[0] if machine else None
 
 
 def _cpu_model() -> str:
@@ -217,10 +228,10 @@ def orphan_step(run_dir: Path, checkpoint_every: int) -> int:
     first checkpoint interval, logged on this machine (retraining it recomputes the same numbers)."""
     last = last_step(run_dir)
     try:
-        logged_on = json.loads((run_dir / CONFIG).read_text())["provenance"]["machine"]
+        logged_on = recorded_cpu_type(json.loads((run_dir / CONFIG).read_text())["provenance"])
     except (OSError, ValueError, KeyError):
         logged_on = None
-    if last <= checkpoint_every and logged_on == provenance()["machine"]:
+    if last <= checkpoint_every and logged_on == cpu_type():
         return 0
     return last
 

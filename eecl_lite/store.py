@@ -22,7 +22,7 @@ import pandas as pd
 from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 
-__all__ = ["run_dir", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
+__all__ = ["run_dir", "config_columns", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
            "load_results", "describe", "progress", "verify", "restarts", "trained_on"]  # fmt: skip
 
 
@@ -116,7 +116,7 @@ def ensure(
     return [run_dir(c, store) for c in configs]
 
 
-def _config_columns(config: RunConfig) -> dict[str, object]:
+def config_columns(config: RunConfig) -> dict[str, object]:
     """Flat description of a run for tables: every field by its own name, and the run id."""
     flat = config.flat()
     flat["run_id"] = config.run_id()
@@ -147,7 +147,7 @@ def _load(configs: Iterable[RunConfig], store: str | os.PathLike[str], name: str
         elif not partial or not path.exists():
             raise FileNotFoundError(f"run {config.run_id()} is not finished in {store}; run the sweep (make sweep) first")
         df = pd.read_csv(path, float_precision="round_trip")  # the logged numbers, not the nearest neighbour
-        for k, v in _config_columns(config).items():
+        for k, v in config_columns(config).items():
             df[k] = v if not isinstance(v, tuple) else str(v)
         df["finished"] = done
         frames.append(df)
@@ -177,17 +177,16 @@ def trained_on(config: RunConfig, store: str | os.PathLike[str]) -> str | None:
     "A then B", since its logs are then bit-reproducible on none of them. Runs without sittings
     fall back to the provenance their ``config.json`` recorded at step 0."""
     folder = run_dir(config, store)
-    machines: list[str] = []
+    types: list[str] = []
     for name in (rf.RESULT, rf.PROGRESS, rf.CONFIG):
         try:
             info = json.loads((folder / name).read_text())
         except (OSError, ValueError):
             continue  # not written yet, or torn by a crash (train resumes from the checkpoint)
-        found = [s.get("machine") for s in info.get("sittings", [])] if name != rf.CONFIG else [info.get("provenance", {}).get("machine")]
-        machines = [m for m in found if m]
-        if machines:
+        records = info.get("sittings", []) if name != rf.CONFIG else [info.get("provenance", {})]
+        types = list(dict.fromkeys(t for r in records if (t := rf.recorded_cpu_type(r))))
+        if types:
             break
-    types = list(dict.fromkeys(m.split(" ", 1)[-1].rsplit(",", 1)[0] for m in machines))  # "<system> <arch>, <model>, <n> cores"
     return " then ".join(types) or None
 
 
@@ -199,10 +198,10 @@ def load_results(configs: Iterable[RunConfig], store: str | os.PathLike[str]) ->
         result = json.loads((folder / rf.RESULT).read_text())
         meta = json.loads((folder / rf.CONFIG).read_text())
         prov = meta["provenance"]
-        rows.append({**_config_columns(config), **{k: v for k, v in result.items() if k not in ("time_s", "log_sha256")},
+        rows.append({**config_columns(config), **{k: v for k, v in result.items() if k not in ("time_s", "log_sha256")},
                      **{f"time_{k}_s": v for k, v in result["time_s"].items()},
                      "algorithm_version": meta.get("algorithm_version", 1), "logs": verify(config, store),
-                     "git_commit": prov["git_commit"], "machine": prov["machine"]})  # fmt: skip
+                     "git_commit": prov["git_commit"], "machine": prov["machine"], "cpu_type": rf.recorded_cpu_type(prov)})  # fmt: skip
     return pd.DataFrame(rows)
 
 
@@ -232,20 +231,20 @@ def _same_prefix(old: Path, new: Path) -> bool | None:
 
 def restarts(store: str | os.PathLike[str]) -> pd.DataFrame:
     """Every run trained again from step 0 (``train --restart``): one row per ``before-restart*``
-    folder, with the step its old logs reached, the step the new ones reach, the machines that
+    folder, with the step its old logs reached, the step the new ones reach, the CPU types that
     wrote them, the training hours lost, and whether the logs agree where both exist (every log
     file either side has: ``identical`` is False if any differs, None while one side lacks a file)."""
     rows = []
     for aside in sorted(Path(store).glob(f"*/{rf.BEFORE_RESTART}*")):
         folder = aside.parent
-        machine = lambda d: json.loads((d / rf.CONFIG).read_text())["provenance"]["machine"] if (d / rf.CONFIG).exists() else None  # noqa: E731
+        cpu = lambda d: rf.recorded_cpu_type(json.loads((d / rf.CONFIG).read_text())["provenance"]) if (d / rf.CONFIG).exists() else None  # noqa: E731
         same = {name: _same_prefix(aside / name, folder / name) for name in rf.LOG_FILES if (aside / name).exists() or (folder / name).exists()}
         cost = aside / rf.PROGRESS
         old_step, new_step = rf.last_step(aside), rf.last_step(folder)
         rows.append({"run_id": folder.name, "aside": aside.name, "old_step": old_step, "new_step": new_step,
                      "compared_to_step": min(old_step, new_step),
                      "identical": False if False in same.values() else (None if None in same.values() else True),
-                     "differs": [n for n, v in same.items() if v is False], "old_machine": machine(aside), "new_machine": machine(folder),
+                     "differs": [n for n, v in same.items() if v is False], "old_cpu_type": cpu(aside), "new_cpu_type": cpu(folder),
                      "lost_hours": json.loads(cost.read_text())["wall_s"] / 3600 if cost.exists() else None})  # fmt: skip
     return pd.DataFrame(rows)
 

@@ -211,7 +211,8 @@ class _Run:
             rf.write_json(run_dir / rf.CONFIG, self.meta)
         prov = rf.provenance()
         self.sittings.append({"from_step": self.t, "started": prov["started"], "git_commit": prov["git_commit"],
-                              "git_dirty": prov["git_dirty"], "env_backend": config.env_backend, "machine": prov["machine"]})  # fmt: skip
+                              "git_dirty": prov["git_dirty"], "env_backend": config.env_backend, "machine": prov["machine"],
+                              "cpu_type": prov["cpu_type"]})  # fmt: skip
 
     # -- the loop: Algorithm 1 -------------------------------------------------------------
     def loop(self, progress: bool, stop_at: int | None, pause_file: Path) -> None:

@@ -99,3 +99,46 @@ def test_the_primary_comparison_is_td3_against_the_papers_eecl_at_the_budget_the
     if first == "failed" and second == "passed":  # the store's case: controls, ablations and added seeds defined, and left out
         assert {"headline", "ablation", "extension"} <= set(groups.values())
         assert {groups[c.run_id()] for c in runs} == {"pilot", "primary"}
+
+
+def test_a_study_ablation_reads_the_headline_run_at_the_papers_value_and_its_own_runs_elsewhere(tmp_path):
+    from eecl_lite.config import EECLConfig
+    from eecl_lite.experiments import STUDY_GRIDS, current_study_runs, study_ablation, study_runs
+
+    defined = {c.run_id() for _, c in current_study_runs("study", tmp_path)}
+    ablations = {c.run_id(): c for g, c in study_runs("study") if g == "ablation"}
+    seen = set()
+    for knob, grid in STUDY_GRIDS.items():
+        eecl, td3 = study_ablation(knob, "study", tmp_path)
+        assert [(getattr(c.eecl, knob), c.seed) for c in eecl] == [(v, s) for v in grid for s in (0, 1, 2)]
+        assert all(c.eecl.standardize == (knob != "threshold") for c in eecl)
+        for c in eecl:  # the paper's value: a headline run as defined now; elsewhere the ablation group's 100k run
+            assert c.run_id() in (defined if getattr(c.eecl, knob) == getattr(EECLConfig(), knob) else ablations)
+        assert [(c.method, c.seed) for c in td3] == [("td3", s) for s in (0, 1, 2)] and {c.run_id() for c in td3} <= defined
+        seen |= {c.run_id() for c in eecl}
+    assert set(ablations) <= seen  # every ablation run of the plan is on a page
+    with pytest.raises(ValueError, match="unknown EECL knob 'tau'"):
+        study_ablation("tau", "study", tmp_path)
+
+
+def test_the_ablation_tests_are_one_holm_family_over_runs_that_reached_the_budget(tmp_path):
+    import pandas as pd
+
+    from eecl_lite.experiments import study_ablation
+    from eecl_lite.report import ablation_family, holm, iqm
+    from eecl_lite.store import run_dir
+
+    eecl, _ = study_ablation("threshold", "study", tmp_path)
+    scores = {0.1: [40.0, 60.0, 50.0], 1.0: [70.0, 95.0, 71.0], 1.7: [45.0, 50.0, 61.0]}
+    for c in eecl:
+        folder = run_dir(c, tmp_path)
+        folder.mkdir()
+        last = 90_000 if (c.eecl.threshold, c.seed) == (1.7, 2) else 100_000  # one run short of the budget: it does not count
+        pd.DataFrame({"step": [0, last], "return_mean": [1.0, scores[c.eecl.threshold][c.seed]], "return_std": 0.0,
+                      "success_rate": 0.0, "length_mean": 500.0}).to_csv(folder / "evals.csv", index=False)
+    family = ablation_family("study", tmp_path)
+    assert len(family) == 6 and family["p_holm"].notna().sum() == 2  # the other knobs' runs have not started
+    eps1, eps17 = (family[(family["knob"] == "threshold") & (family["value"] == v)].iloc[0] for v in (1.0, 1.7))
+    assert (eps1["pairs"], eps17["pairs"]) == (3, 2)
+    assert eps1["diff"] == pytest.approx(iqm(scores[1.0]) - iqm(scores[0.1]))
+    assert [eps1["p_holm"], eps17["p_holm"]] == pytest.approx(list(holm([eps1["p"], eps17["p"]])))

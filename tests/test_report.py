@@ -203,6 +203,24 @@ def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
     assert "Trained on" not in page_note(runs[3:], tmp_path, "study")  # not started: nothing to name
 
 
+def test_a_runs_cpu_type_is_read_from_its_own_field_and_from_older_machine_lines(tmp_path):
+    import json
+
+    from eecl_lite import RunConfig
+    from eecl_lite.run_folder import cpu_type, provenance, recorded_cpu_type
+    from eecl_lite.store import trained_on
+
+    assert provenance()["cpu_type"] == cpu_type()
+    assert recorded_cpu_type({"cpu_type": "arm64, Some CPU, with commas", "machine": "Linux x86_64, Other, 2 cores"}) == "arm64, Some CPU, with commas"
+    assert recorded_cpu_type({"machine": "Linux x86_64, AMD EPYC, 2 cores"}) == "x86_64, AMD EPYC"
+    assert recorded_cpu_type({}) is None
+    run = RunConfig(env="Lift", method="td3", seed=0)
+    (tmp_path / run.run_id()).mkdir()
+    (tmp_path / run.run_id() / "progress.json").write_text(json.dumps({"sittings": [
+        {"machine": "Linux x86_64, AMD EPYC, 2 cores"}, {"machine": "Linux x86_64, AMD EPYC, 4 cores", "cpu_type": "x86_64, AMD EPYC"}]}))
+    assert trained_on(run, tmp_path) == "x86_64, AMD EPYC"  # one type, whichever way each sitting recorded it
+
+
 def test_a_replay_must_match_on_the_cpu_type_that_trained_the_run_and_names_both_types_elsewhere(tmp_path):
     import json
 
@@ -219,3 +237,15 @@ def test_a_replay_must_match_on_the_cpu_type_that_trained_the_run_and_names_both
         replay_match(here, tmp_path, 105.04, 105.17)
     said = replay_match(there, tmp_path, 105.04, 105.17)
     assert "logged 105.2 on x86_64, Some Other CPU" in said and cpu_type() in said
+
+
+def test_a_runs_label_names_every_knob_it_sets_away_from_the_papers_value():
+    from eecl_lite import RunConfig
+    from eecl_lite.report import run_label
+
+    base = RunConfig(env="Lift", method="eecl")
+    assert run_label(base) == "TD3+EECL (paper)"
+    assert run_label(base.replace(method="td3", threshold=2.0)) == "TD3"  # TD3 has no bonus, so no knobs
+    assert run_label(base.replace(threshold=1.7)) == "TD3+EECL (paper), ε = 1.7"
+    assert run_label(base.replace(standardize=True, threshold=2.4, reward_decay=0.999499)) == "TD3+EECL (paper), standardised ε = 2.4, γ_e = 0.9995"
+    assert run_label(base.replace(method="eecl-authors-code", max_exploration_reward=2.25)) == "TD3+EECL (authors' code), r_max = 2.25"
