@@ -29,7 +29,7 @@ export PYDEVD_DISABLE_FILE_VALIDATION := 1
 help:
 	@echo "make book       build the book into _build/html from the committed results (sets up first)"
 	@echo "make test       unit tests + every chapter under nbval with the smoke profile"
-	@echo "make reproduce  re-run every chapter, training what data/runs lacks (FRESH=1: into an empty store)"
+	@echo "make reproduce  train what data/runs lacks of PROFILE (default quick), then re-run every chapter (FRESH=1: into an empty store)"
 	@echo "make sweep      train every run of PROFILE (default quick), resumable; e.g. make sweep PROFILE=study (RESTART=1: retrain runs whose checkpoints are gone)"
 	@echo "make status     every run of PROFILE: done / running (step, steps/s, time left) / paused / failed"
 	@echo "make pause      stop every run of PROFILE at its next checkpoint (make sweep resumes)"

@@ -8,8 +8,8 @@ Profiles:
 
 * ``smoke`` -- CI: every chapter in a minute or two (tiny Lift runs, 2 seeds); its store is
   ``data/smoke`` and is not committed.
-* ``quick`` -- the published results of this version of the book: Panda Lift, horizon 200, 3
-  seeds; 10,000 steps per run for the comparison and the variants (twice the paper's "5000 time
+* ``quick`` -- the cheap profile (the book's first results; no agent learns Lift at its scale, so
+  the book now shows the study's): Panda Lift, horizon 200, 3 seeds; 10,000 steps per run for the comparison and the variants (twice the paper's "5000 time
   steps"), 6,000 for the ablations; about two hours of training on two cores. Store
   ``data/runs`` (committed).
 * ``study`` -- the book's published study (``study_runs``): Panda Lift with robosuite's own SAC
@@ -139,13 +139,14 @@ def _seeds(profile: str, seeds: tuple[int, ...] | list[int] | None) -> tuple[int
 
 def comparison(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
     """TD3 against TD3+EECL (the paper's variant), every seed: the quick profile's comparison
-    (the ablation pages read it; chapters 3, 4 and 11 show the study's)."""
+    (its ablation pages' reference; the study's runs are ``study_runs``)."""
     base = base_config(profile)
     return [base.replace(method=m, seed=s) for m in ("td3", "eecl") for s in _seeds(profile, seeds)]
 
 
 def ablation(knob: str, profile: str, values: tuple[float, ...] | list[float] | None = None, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
-    """Chapters 5-7: TD3+EECL with one EECL knob varied over ``values``, every seed.
+    """The quick profile's ablations (chapters 5-7 at ``profile="quick"``; the study's are
+    ``study_ablation``): TD3+EECL with one EECL knob varied over ``values``, every seed.
 
     The runs get the profile's ``ablation_steps``, except at the paper's value of the knob:
     there the comparison's run is reused. Training never depends on the budget (evaluations do not
@@ -167,7 +168,8 @@ def budget(profile: str) -> int:
 
 
 def variants(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
-    """Chapter 8: the paper's way of adding the bonus against the authors' code's, and TD3."""
+    """The quick profile's chapter 8 (the study's is ``study_variants``): the paper's way of adding
+    the bonus against the authors' code's, and TD3."""
     base = base_config(profile)
     return [base.replace(method=m, seed=s) for m in ("td3", "eecl", "eecl-authors-code") for s in _seeds(profile, seeds)]
 
@@ -517,8 +519,8 @@ def _keep_milestone_policies(runs: list[RunConfig], store: str | os.PathLike[str
 
 
 def all_runs(profile: str) -> list[RunConfig]:
-    """Every run the book needs at ``profile``, without duplicates, headline comparison first
-    (if a sweep is cut short, what it finished is the most useful part)."""
+    """Every run of ``profile`` (what ``make sweep`` trains), without duplicates, headline
+    comparison first (if a sweep is cut short, what it finished is the most useful part)."""
     if profile.startswith("study"):
         return list({c.run_id(): c for _, c in study_runs(profile)}.values())
     runs = comparison(profile) + variants(profile) + [c for k in GRIDS for c in ablation(k, profile)]

@@ -5,10 +5,10 @@ evaluation episodes). The study's comparisons follow its plan (book/plan.md): IQ
 stratified or paired bootstrap intervals, the probability of improvement, performance
 profiles, Holm's correction and the smallest detectable effect, computed in
 ``eecl_lite.seed_statistics`` (re-exported here for the chapters) and put into verdicts by
-``paired_verdict`` and ``holm_family``. The quick profile's chapters use ``compare``: the difference of means with
-a bootstrap 95% interval and Welch's t-test; with three seeds an interval is wide, and the
-verdict says "no detectable difference" unless the interval excludes zero and Welch's p is
-below 0.05.
+``paired_verdict`` and ``holm_family``. The quick profile (the cheap one the library keeps) uses
+``compare``: the difference of means with a bootstrap 95% interval and Welch's t-test; with three
+seeds an interval is wide, and the verdict says "no detectable difference" unless the interval
+excludes zero and Welch's p is below 0.05.
 """
 
 from __future__ import annotations
@@ -249,30 +249,32 @@ class KnobStudy:
     conclusion: str
 
 
-def knob_runs(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> list:
+def knob_runs(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None, store: Any = None) -> list:
     """The runs one ablation reads: TD3+EECL with ``knob`` varied, and plain TD3 (train them with
-    ``store.ensure``). On a study profile, the plan's runs as its gates define them now."""
+    ``store.ensure``). On a study profile, the plan's runs as the gates in ``store`` (the
+    profile's own unless given) define them now."""
     from eecl_lite.experiments import STORES, ablation, comparison, study_ablation
 
     if profile.startswith("study"):
-        eecl, td3 = study_ablation(knob, profile, STORES[profile])
+        eecl, td3 = study_ablation(knob, profile, store or STORES[profile])
         return [c for c in eecl + td3 if (values is None or c.method == "td3" or getattr(c.eecl, knob) in values)
                 and (seeds is None or c.seed in seeds)]  # fmt: skip
     return ablation(knob, profile, values, seeds) + [c for c in comparison(profile, seeds) if c.method == "td3"]
 
 
-def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None) -> KnobStudy:
+def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None, store: Any = None) -> KnobStudy:
     """Analyse TD3+EECL with ``knob`` varied, against plain TD3, from the logs (never trains).
 
     Runs longer than the ablation budget are cut there (their first steps are the shorter run);
     on a study profile only runs whose logs reach the budget count, and the tests are the plan's
-    (``ablation_family``), otherwise each value against TD3 by ``compare``, Holm-corrected on the page."""
+    (``ablation_family``, on the plan's seeds; ``values`` selects its rows), otherwise each value
+    against TD3 by ``compare``, Holm-corrected on the page. ``store``: the profile's own unless given."""
     from eecl_lite.config import EECLConfig
     from eecl_lite.experiments import STORES, budget
     from eecl_lite.store import load_episodes, load_evals
 
-    store, steps = STORES[profile], budget(profile)
-    configs = knob_runs(knob, profile, values, seeds)
+    store, steps = store or STORES[profile], budget(profile)
+    configs = knob_runs(knob, profile, values, seeds, store)
     eecl, td3 = [c for c in configs if c.method != "td3"], [c for c in configs if c.method == "td3"]
     if profile.startswith("study"):  # the study's runs train for days: read what their logs hold
         loaded = (_logged(load_evals, eecl, store), _logged(load_evals, td3, store), _logged(load_episodes, eecl, store))
@@ -285,12 +287,13 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     runs, td3_runs = per_run(evals, [knob]), per_run(td3_evals, [])
     paper_value = getattr(EECLConfig(), knob)
     if profile.startswith("study"):
-        family = ablation_family(profile)
-        tests = family[family["knob"] == knob].drop(columns="knob").reset_index(drop=True)
+        family = ablation_family(profile, store)
+        mine = (family["knob"] == knob) & (family["value"].isin(values) if values is not None else True)
+        tests = family[mine].drop(columns="knob").reset_index(drop=True)
         tested = int(family["p_holm"].notna().sum())
         about = (f"each value against the paper's {paper_value:.4g}, paired by seed: the IQM difference of the evaluation return at "
                  f"{steps:,} steps with its 95% paired bootstrap interval and a paired t-test, Holm-corrected across the plan's "
-                 f"{len(family)} ablation tests ({tested} computable so far)")
+                 f"{len(family)} ablation tests, the {len(family) - tested} not yet computable counted at p = 1")
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
                                               f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs"
                                               if np.isfinite(r.p_holm) else f"not yet computable ({r.pairs} seed pairs have reached {steps:,} steps)")
@@ -511,7 +514,8 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     of paired scores (seed order), the paired IQM difference b - a with its bootstrap interval,
     a paired t-test's p, Holm's adjusted p across the family, and the verdict ("b higher",
     "b lower" only when the adjusted p is below ``alpha``, else "inconclusive"). Comparisons
-    with fewer than two pairs are listed, not tested, and do not count in the family."""
+    with fewer than two pairs are listed, not tested, and count in the family at p = 1: the
+    plan's family is all of them, so an adjusted p never falls as the other tests arrive."""
     rows = []
     for name, (a, b) in comparisons.items():
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -528,7 +532,7 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     tested = table["p"].notna()
     table["p_holm"] = np.nan
     if tested.any():
-        table.loc[tested, "p_holm"] = holm(table.loc[tested, "p"].to_numpy())
+        table.loc[tested, "p_holm"] = holm(table["p"].fillna(1.0).to_numpy())[tested.to_numpy()]
     table["verdict"] = [
         "not tested (fewer than 2 pairs)" if not np.isfinite(q) else ("b higher" if d > 0 else "b lower") if q < alpha else "inconclusive"
         for q, d in zip(table["p_holm"].astype(float), table["diff"].astype(float))
@@ -550,6 +554,5 @@ def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
     if cpus:  # bit-reproducible on the CPU type that trained them (chapter 10)
         text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."
     if not profile.startswith("study"):
-        text += (" The study at the scale where TD3 learns Lift is the chapter 'The study: where it stands'; this page "
-                 "moves to it once the study's runs have finished.")
+        text += " No agent learns Lift at this scale; the book's results are the study's (the chapter 'The study: where it stands')."
     return text

@@ -125,20 +125,28 @@ def test_the_ablation_tests_are_one_holm_family_over_runs_that_reached_the_budge
     import pandas as pd
 
     from eecl_lite.experiments import study_ablation
-    from eecl_lite.report import ablation_family, holm, iqm
+    from eecl_lite.report import ablation_family, holm, iqm, knob_study
     from eecl_lite.store import run_dir
 
-    eecl, _ = study_ablation("threshold", "study", tmp_path)
-    scores = {0.1: [40.0, 60.0, 50.0], 1.0: [70.0, 95.0, 71.0], 1.7: [45.0, 50.0, 61.0]}
-    for c in eecl:
+    eecl, td3 = study_ablation("threshold", "study", tmp_path)
+    scores = {0.1: [40.0, 60.0, 50.0], 1.0: [70.0, 95.0, 71.0], 1.7: [45.0, 50.0, 61.0], None: [80.0, 70.0, 75.0]}
+    for c in eecl + td3:
         folder = run_dir(c, tmp_path)
         folder.mkdir()
-        last = 90_000 if (c.eecl.threshold, c.seed) == (1.7, 2) else 100_000  # one run short of the budget: it does not count
-        pd.DataFrame({"step": [0, last], "return_mean": [1.0, scores[c.eecl.threshold][c.seed]], "return_std": 0.0,
+        value = c.eecl.threshold if c.method != "td3" else None
+        last = 90_000 if (value, c.seed) == (1.7, 2) else 100_000  # one run short of the budget: it does not count
+        pd.DataFrame({"step": [0, last], "return_mean": [1.0, scores[value][c.seed]], "return_std": 0.0,
                       "success_rate": 0.0, "length_mean": 500.0}).to_csv(folder / "evals.csv", index=False)
+        pd.DataFrame({"episode": [0, 1], "step": [500, 1000], "length": 500, "env_return": 1.0, "novel_states": [500, 100],
+                      "bonus_sum": [100.0, 1.0]}).to_csv(folder / "episodes.csv", index=False)  # fmt: skip
     family = ablation_family("study", tmp_path)
     assert len(family) == 6 and family["p_holm"].notna().sum() == 2  # the other knobs' runs have not started
     eps1, eps17 = (family[(family["knob"] == "threshold") & (family["value"] == v)].iloc[0] for v in (1.0, 1.7))
     assert (eps1["pairs"], eps17["pairs"]) == (3, 2)
     assert eps1["diff"] == pytest.approx(iqm(scores[1.0]) - iqm(scores[0.1]))
-    assert [eps1["p_holm"], eps17["p_holm"]] == pytest.approx(list(holm([eps1["p"], eps17["p"]])))
+    # one family of all six: the four not yet computable count at p = 1
+    assert [eps1["p_holm"], eps17["p_holm"]] == pytest.approx(list(holm([eps1["p"], eps17["p"], 1, 1, 1, 1])[:2]))
+    page = knob_study("threshold", "study", store=tmp_path)
+    assert sorted(page.runs["threshold"]) == [0.1] * 3 + [1.0] * 3 + [1.7] * 2 and len(page.td3_runs) == 3
+    assert len(page.tests) == 2 and "Holm-adjusted" in page.conclusion and "4 not yet computable counted at p = 1" in page.tests_about
+    assert len(knob_study("threshold", "study", values=[0.1, 1.7], store=tmp_path).tests) == 1

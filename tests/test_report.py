@@ -127,7 +127,7 @@ def test_the_secondary_family_is_holm_corrected_together_and_skips_what_cannot_b
     assert table.loc["clear", "verdict"] == "b higher" and table.loc["faint", "verdict"] == "inconclusive"
     assert table.loc["lonely", "verdict"].startswith("not tested") and np.isnan(table.loc["lonely", "p_holm"])
     tested = table.dropna(subset=["p"])
-    assert np.allclose(tested["p_holm"], holm(tested["p"]))  # one family of the two tested, not per comparison
+    assert np.allclose(tested["p_holm"], holm([*tested["p"], 1.0])[:2])  # one family of all three, the untested at p = 1
     assert (tested["p_holm"] >= tested["p"]).all()
     lower = holm_family({"x": (clear, a)})
     assert lower["verdict"].iloc[0] == "b lower" and lower["diff"].iloc[0] < 0
