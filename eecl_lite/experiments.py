@@ -28,6 +28,7 @@ import dataclasses
 import math
 import os
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,7 @@ from eecl_lite.seed_statistics import iqm, min_detectable_effect, seeds_needed
 from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
-           "study_runs", "STUDY_GRIDS", "study_ablation", "study_variants", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
+           "study_runs", "STUDY_GRIDS", "defined_runs", "study_ablation", "study_variants", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
            "EXTENSION_FACTOR", "study_sweep"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -215,41 +216,56 @@ def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
 STUDY_GRIDS: dict[str, tuple[float, ...]] = {"threshold": RAW_EPS_GRID, "max_exploration_reward": RMAX_GRID, "reward_decay": DECAY_GRID}
 
 
-def study_ablation(knob: str, profile: str, store: str | os.PathLike[str]) -> tuple[list[RunConfig], list[RunConfig]]:
+def defined_runs(profile: str, store: str | os.PathLike[str]) -> list[tuple[str, RunConfig]]:
+    """Every run the study defines or may define, as ``(group, config)``, one per run id: the runs
+    as the gates in ``store`` define them now first (``current_study_runs``), then the definitions
+    the gates did not choose (amendment 1's ``long_study_runs``, then ``study_runs``), which the
+    pages fall back on for a run the current plan lacks (a run a gate has not released yet).
+
+    The pages that show part of the study look their runs up here, so they agree with the sweep
+    before, during and after each gate decides. Decide it once per page and pass it on: each
+    call reads the pilot's evaluations for the gates."""
+    first: dict[str, tuple[str, RunConfig]] = {}
+    for group, c in current_study_runs(profile, store) + long_study_runs(profile) + study_runs(profile):
+        first.setdefault(c.run_id(), (group, c))
+    return list(first.values())
+
+
+def study_ablation(knob: str, profile: str, store: str | os.PathLike[str],
+                   defined: Sequence[tuple[str, RunConfig]] | None = None) -> tuple[list[RunConfig], list[RunConfig]]:
     """One ablation of the study as the plan defines it now: the TD3+EECL runs with ``knob`` over
     ``STUDY_GRIDS[knob]`` and the TD3 runs of the same seeds (the first three), each seed by value.
 
     At the paper's value the run is the headline's (its first ``ablation_steps`` steps are the
     ablation's run; ``budget`` is where to cut it), elsewhere the ablation group's own run.
+    ``defined``: ``defined_runs(profile, store)``, if the caller has it already.
     """
     if knob not in STUDY_GRIDS:
         raise ValueError(f"unknown EECL knob {knob!r}: choose one of {', '.join(STUDY_GRIDS)}")
     base = base_config(profile)
     centre = base.replace(method="eecl") if knob == "threshold" else base.replace(method="eecl", standardize=True, threshold=SELECTIVE_EPS_STD)
-    # the runs as the gates define them now come first, then the definitions they may not have released yet
-    defined = [c for _, c in current_study_runs(profile, store) + long_study_runs(profile) + study_runs(profile)]
+    runs = [c for _, c in (defined if defined is not None else defined_runs(profile, store))]
 
     def budgetless(c: RunConfig) -> dict[str, Any]:
         return {k: v for k, v in c.identity().items() if k != "total_steps"}
 
     def run(target: RunConfig) -> RunConfig:
-        return next(c for c in defined if budgetless(c) == budgetless(target))
+        return next(c for c in runs if budgetless(c) == budgetless(target))
 
     seeds = _profile(profile).seeds[:3]
     eecl = [run(centre.replace(seed=s, **{knob: v})) for v in STUDY_GRIDS[knob] for s in seeds]
     return eecl, [run(base.replace(method="td3", seed=s)) for s in seeds]
 
 
-def study_variants(profile: str, store: str | os.PathLike[str]) -> list[RunConfig]:
+def study_variants(profile: str, store: str | os.PathLike[str], defined: Sequence[tuple[str, RunConfig]] | None = None) -> list[RunConfig]:
     """Chapter 8 on the study: the authors' code's variant (seeds 0-2) beside the paper's TD3+EECL
     and TD3 on the same seeds, the headline's runs as the plan defines them now (the ones its gates
-    have not released yet as amendment 1 defines them)."""
+    have not released yet as amendment 1 defines them). ``defined``: as in ``study_ablation``."""
     seeds = _profile(profile).seeds[:3]
-    runs = [c for g, c in current_study_runs(profile, store) + long_study_runs(profile) if g in ("pilot", "primary", "headline")]
     wanted = {(m, s) for m in ("td3", "eecl", "eecl-authors-code") for s in seeds}
     found: dict[tuple[str, int], RunConfig] = {}
-    for c in runs:
-        if (c.method, c.seed) in wanted and not c.eecl.standardize:
+    for g, c in defined if defined is not None else defined_runs(profile, store):
+        if g in ("pilot", "primary", "headline") and (c.method, c.seed) in wanted and not c.eecl.standardize:
             found.setdefault((c.method, c.seed), c)
     return [found[k] for k in sorted(found, key=lambda k: (k[1], ("td3", "eecl", "eecl-authors-code").index(k[0])))]
 

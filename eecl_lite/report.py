@@ -249,32 +249,38 @@ class KnobStudy:
     conclusion: str
 
 
-def knob_runs(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None, store: Any = None) -> list:
+def knob_runs(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None, store: Any = None,
+              defined: Sequence[tuple[str, Any]] | None = None) -> list:
     """The runs one ablation reads: TD3+EECL with ``knob`` varied, and plain TD3 (train them with
     ``store.ensure``). On a study profile, the plan's runs as the gates in ``store`` (the
-    profile's own unless given) define them now."""
+    profile's own unless given) define them now; ``defined``: ``experiments.defined_runs``, if
+    the caller has it already."""
     from eecl_lite.experiments import STORES, ablation, comparison, study_ablation
 
     if profile.startswith("study"):
-        eecl, td3 = study_ablation(knob, profile, store or STORES[profile])
+        eecl, td3 = study_ablation(knob, profile, store or STORES[profile], defined)
         return [c for c in eecl + td3 if (values is None or c.method == "td3" or getattr(c.eecl, knob) in values)
                 and (seeds is None or c.seed in seeds)]  # fmt: skip
     return ablation(knob, profile, values, seeds) + [c for c in comparison(profile, seeds) if c.method == "td3"]
 
 
-def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None, store: Any = None) -> KnobStudy:
+def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, seeds: Sequence[int] | None = None, store: Any = None,
+               defined: Sequence[tuple[str, Any]] | None = None) -> KnobStudy:
     """Analyse TD3+EECL with ``knob`` varied, against plain TD3, from the logs (never trains).
 
     Runs longer than the ablation budget are cut there (their first steps are the shorter run);
     on a study profile only runs whose logs reach the budget count, and the tests are the plan's
     (``ablation_family``, on the plan's seeds; ``values`` selects its rows), otherwise each value
-    against TD3 by ``compare``, Holm-corrected on the page. ``store``: the profile's own unless given."""
+    against TD3 by ``compare``, Holm-corrected on the page. ``store``: the profile's own unless
+    given; ``defined``: as in ``knob_runs`` (decided here once otherwise)."""
     from eecl_lite.config import EECLConfig
-    from eecl_lite.experiments import STORES, budget
+    from eecl_lite.experiments import STORES, budget, defined_runs
     from eecl_lite.store import load_episodes, load_evals
 
     store, steps = store or STORES[profile], budget(profile)
-    configs = knob_runs(knob, profile, values, seeds, store)
+    if profile.startswith("study") and defined is None:  # the gates, decided once for the runs and the tests
+        defined = defined_runs(profile, store)
+    configs = knob_runs(knob, profile, values, seeds, store, defined)
     eecl, td3 = [c for c in configs if c.method != "td3"], [c for c in configs if c.method == "td3"]
     if profile.startswith("study"):  # the study's runs train for days: read what their logs hold
         loaded = (_logged(load_evals, eecl, store), _logged(load_evals, td3, store), _logged(load_episodes, eecl, store))
@@ -287,7 +293,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     runs, td3_runs = per_run(evals, [knob]), per_run(td3_evals, [])
     paper_value = getattr(EECLConfig(), knob)
     if profile.startswith("study"):
-        family = ablation_family(profile, store)
+        family = ablation_family(profile, store, defined)
         mine = (family["knob"] == knob) & (family["value"].isin(values) if values is not None else True)
         tests = family[mine].drop(columns="knob").reset_index(drop=True)
         tested = int(family["p_holm"].notna().sum())
@@ -358,19 +364,21 @@ def run_label(config: Any) -> str:
     return ", ".join([label, *parts])
 
 
-def ablation_family(profile: str, store: Any = None) -> pd.DataFrame:
+def ablation_family(profile: str, store: Any = None, defined: Sequence[tuple[str, Any]] | None = None) -> pd.DataFrame:
     """The plan's ablation tests (book/plan.md, comparison 3) as one Holm family: for every knob,
     each other value of its study grid against the paper's value, paired by seed, on the mean
     evaluation return at the ablation budget of the runs whose logs reach it (``holm_family``).
-    ``store``: the profile's own (``experiments.STORES``) unless given."""
+    ``store``: the profile's own (``experiments.STORES``) unless given; ``defined``: as in
+    ``knob_runs`` (decided here once otherwise)."""
     from eecl_lite.config import EECLConfig
-    from eecl_lite.experiments import STORES, STUDY_GRIDS, budget, study_ablation
+    from eecl_lite.experiments import STORES, STUDY_GRIDS, budget, defined_runs, study_ablation
     from eecl_lite.store import load_evals
 
     store, steps = store or STORES[profile], budget(profile)
+    runs = defined if defined is not None else defined_runs(profile, store)
     comparisons, which = {}, []
     for knob, grid in STUDY_GRIDS.items():
-        eecl, _ = study_ablation(knob, profile, store)
+        eecl, _ = study_ablation(knob, profile, store, runs)
         at = _logged(load_evals, eecl, store)
         at = at[at["step"] == steps].set_index("seed")
         paper = getattr(EECLConfig(), knob)

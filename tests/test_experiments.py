@@ -101,6 +101,52 @@ def test_the_primary_comparison_is_td3_against_the_papers_eecl_at_the_budget_the
         assert {groups[c.run_id()] for c in runs} == {"pilot", "primary"}
 
 
+GATES = [("failed", "passed"), ("failed", "undecided"), ("failed", "failed"), ("passed", "passed"), ("undecided", "undecided")]
+
+
+def _fake_gates(monkeypatch, first, second):
+    """The gate at the milestone (200k) says ``first``, at the pilot's budget ``second``; the seed rule adds seeds 5-6."""
+    gate = lambda profile, store, step=None: experiments.Gate(step or 200_000, first if (step or 200_000) == 200_000 else second, {})  # noqa: E731
+    monkeypatch.setattr(experiments, "learning_gate", gate)
+    monkeypatch.setattr(experiments, "seed_count", lambda profile, store: experiments.SeedCount(500_000, {}, 350, (5, 6), 121.2, 128.4))
+
+
+@pytest.mark.parametrize(("first", "second"), GATES)
+def test_defined_runs_put_the_gates_current_runs_first_and_hold_every_definition_once(monkeypatch, first, second):
+    """The pages' one lookup: the runs as the gates define them now, in their groups, come first;
+    the definitions the gates did not choose follow; no run id twice, none under two groups."""
+    _fake_gates(monkeypatch, first, second)
+    current = experiments.current_study_runs("study", "unused")
+    assert len({c.run_id() for _, c in current}) == len(current)
+    defined = experiments.defined_runs("study", "unused")
+    assert defined[: len(current)] == current
+    ids = [c.run_id() for _, c in defined]
+    assert len(ids) == len(set(ids))
+    every = current + experiments.long_study_runs("study") + experiments.study_runs("study")
+    assert {c.run_id() for _, c in every} == set(ids)
+    assert len({(g, c.run_id()) for g, c in every}) == len(set(ids))  # a run keeps one group in every definition
+    # the lookups the pages made before ``defined_runs``, written out: the same runs
+    for knob in experiments.STUDY_GRIDS:
+        eecl, td3 = experiments.study_ablation(knob, "study", "unused", defined)
+        budgetless = lambda c: {k: v for k, v in c.identity().items() if k != "total_steps"}  # noqa: E731
+        assert all(c == next(d for _, d in every if budgetless(d) == budgetless(c)) for c in eecl + td3)
+
+
+@pytest.mark.parametrize(("first", "second"), GATES)
+def test_study_variants_read_the_headline_as_the_gates_leave_it(monkeypatch, first, second):
+    """Chapter 8's runs: TD3, the paper's TD3+EECL and the authors' code, seeds 0-2 each, on raw
+    states, the headline as the gates define it now (500k once the milestone failed; the pilot's
+    seeds 0-1 of td3 and eecl are 500k runs in either definition)."""
+    _fake_gates(monkeypatch, first, second)
+    runs = experiments.study_variants("study", "unused")
+    assert [(c.method, c.seed) for c in runs] == [(m, s) for s in (0, 1, 2) for m in ("td3", "eecl", "eecl-authors-code")]
+    assert not any(c.eecl.standardize for c in runs) and all(c.eecl.threshold == 0.1 for c in runs if c.method != "td3")
+    pilot = {c.run_id() for c in experiments.pilot_runs("study")}
+    headline = {c.total_steps for c in runs if c.run_id() not in pilot}
+    assert headline == ({500_000} if first == "failed" else {200_000})
+    assert runs == experiments.study_variants("study", "unused", experiments.defined_runs("study", "unused"))
+
+
 def test_a_study_ablation_reads_the_headline_run_at_the_papers_value_and_its_own_runs_elsewhere(tmp_path):
     from eecl_lite.config import EECLConfig
     from eecl_lite.experiments import STUDY_GRIDS, current_study_runs, study_ablation, study_runs
