@@ -82,13 +82,22 @@ def test_added_seeds_come_last_as_td3_and_eecl_pairs_and_leave_every_other_run_i
     assert experiments.long_study_runs("study", second_gate_passed=False, added_seeds=(5, 6)) == experiments.long_study_runs("study", False)
 
 
-@pytest.mark.parametrize(("first", "second"), [("failed", "failed"), ("failed", "passed"), ("passed", "passed"), ("undecided", "undecided")])
+GATES = [("failed", "passed"), ("failed", "undecided"), ("failed", "failed"), ("passed", "passed"), ("undecided", "undecided")]
+
+
+def _fake_gates(monkeypatch, first: str, second: str, added_seeds: tuple[int, ...] = (5, 6)) -> None:
+    """The gate at the milestone (200k) says ``first``, at the pilot's budget ``second``; the seed rule adds ``added_seeds``."""
+    gate = lambda profile, store, step=None: experiments.Gate(step or 200_000, first if (step or 200_000) == 200_000 else second, {})  # noqa: E731
+    monkeypatch.setattr(experiments, "learning_gate", gate)
+    count = experiments.SeedCount(500_000, {}, 350, added_seeds, 121.2, 128.4)
+    monkeypatch.setattr(experiments, "seed_count", lambda profile, store: count)
+
+
+@pytest.mark.parametrize(("first", "second"), GATES)
 def test_the_primary_comparison_is_td3_against_the_papers_eecl_at_the_budget_the_gate_leaves(monkeypatch, first, second):
     """Chapter 4's runs: every headline seed of TD3 and the paper's TD3+EECL, never a control, an
     ablation or amendment 2's added seeds; 500k once the gate failed at 200k (amendment 1), else 200k."""
-    gate = lambda profile, store, step=None: experiments.Gate(step or 200_000, first if (step or 200_000) == 200_000 else second, {})  # noqa: E731
-    monkeypatch.setattr(experiments, "learning_gate", gate)
-    monkeypatch.setattr(experiments, "seed_count", lambda profile, store: experiments.SeedCount(500_000, {}, 350, (5, 6, 7, 8, 9), 121.2, 128.4))
+    _fake_gates(monkeypatch, first, second, added_seeds=(5, 6, 7, 8, 9))
     runs = experiments.primary_runs("study", "unused")
     budget = experiments.headline_budget("study", "unused")
     assert budget == (500_000 if first == "failed" else 200_000)
@@ -99,16 +108,6 @@ def test_the_primary_comparison_is_td3_against_the_papers_eecl_at_the_budget_the
     if first == "failed" and second == "passed":  # the store's case: controls, ablations and added seeds defined, and left out
         assert {"headline", "ablation", "extension"} <= set(groups.values())
         assert {groups[c.run_id()] for c in runs} == {"pilot", "primary"}
-
-
-GATES = [("failed", "passed"), ("failed", "undecided"), ("failed", "failed"), ("passed", "passed"), ("undecided", "undecided")]
-
-
-def _fake_gates(monkeypatch, first, second):
-    """The gate at the milestone (200k) says ``first``, at the pilot's budget ``second``; the seed rule adds seeds 5-6."""
-    gate = lambda profile, store, step=None: experiments.Gate(step or 200_000, first if (step or 200_000) == 200_000 else second, {})  # noqa: E731
-    monkeypatch.setattr(experiments, "learning_gate", gate)
-    monkeypatch.setattr(experiments, "seed_count", lambda profile, store: experiments.SeedCount(500_000, {}, 350, (5, 6), 121.2, 128.4))
 
 
 @pytest.mark.parametrize(("first", "second"), GATES)
