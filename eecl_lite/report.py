@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -413,6 +413,24 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     d = iqm_difference(a, b, paired=True)
     verdict = interval_side(d["ci_low"], d["ci_high"], higher_is_better)
     return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
+
+
+def few_pairs_caution(a: Sequence[float], b: Sequence[float]) -> str:
+    """Why a paired bootstrap interval on two or three seed pairs can exclude zero while a paired
+    t-test finds little: the IQM of three or fewer values trims none, so every resample's
+    difference is a mean of the paired differences b - a and the interval cannot leave their
+    range. It excludes zero whenever every pair moved the same way, which two methods that train
+    alike do with probability 2 · 0.5^n. A sentence for a page where that is the case, else ""."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)
+    d = b[keep] - a[keep]
+    n = len(d)
+    if not 2 <= n <= 3 or not (np.all(d > 0) or np.all(d < 0)):
+        return ""
+    listed = ", ".join(f"{x:+.1f}" for x in d)
+    return (f"With {n} pairs the bootstrap can only average their {n} paired differences ({listed}), so its interval "
+            f"lies within their range and excludes zero because every pair moved the same way; two methods that "
+            f"train alike would do that in {2 * 0.5**n:.0%} of such experiments.")
 
 
 #: The plan's primary comparison needs this many seed pairs for a verdict (book/plan.md).

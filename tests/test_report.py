@@ -107,6 +107,19 @@ def test_paired_verdict_needs_the_interval_clear_of_zero_and_knows_which_way_is_
     assert mixed["verdict"] == "inconclusive" and mixed["provisional"]
 
 
+def test_few_pairs_caution_speaks_exactly_when_the_bootstrap_interval_is_the_range_of_the_pairs():
+    from eecl_lite.report import few_pairs_caution, paired_verdict
+
+    for a, b in [([10.0, 20.0], [37.4, 86.9]), ([5.0, 9.0, 1.0], [3.0, 2.0, 0.5])]:
+        d, v = np.subtract(b, a), paired_verdict(a, b)
+        assert d.min() <= v["ci_low"] and v["ci_high"] <= d.max()  # the claim the sentence makes, checked on the bootstrap
+        assert v["verdict"] != "inconclusive" and f"{2 * 0.5 ** len(a):.0%}" in few_pairs_caution(a, b)
+    assert (v2 := paired_verdict([10.0, 20.0], [37.4, 86.9]))["ci_low"] == 27.4 and v2["ci_high"] == 66.9  # two pairs: exactly their range
+    assert few_pairs_caution([10.0, 20.0], [15.0, 12.0]) == ""  # the pairs disagree: the interval spans zero
+    assert few_pairs_caution([1.0, 2.0, 3.0, 4.0], [2.0, 3.0, 4.0, 5.0]) == ""  # four pairs: the IQM trims, the range bound is gone
+    assert few_pairs_caution([1.0, np.nan, 2.0], [2.0, 5.0, 3.0]).startswith("With 2 pairs")  # a missing score is no pair
+
+
 def test_a_verdict_in_a_family_of_tests_decides_on_holms_adjusted_p():
     from eecl_lite.report import verdict
 
