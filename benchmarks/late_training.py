@@ -23,9 +23,12 @@ computes on subnormals, which this CPU handles in slow microcode.
     python benchmarks/late_training.py [--checkpoint PATH] [--updates 200] [--rounds 5]
 
 Without ``--checkpoint`` it takes the newest checkpoint of a study TD3 run on this machine
-(``~/.cache/eecl_lite/checkpoints/data-runs``). Checkpoints are machine-local, so a fresh clone
-must have trained (or resumed) a study run first; the results of this machine's last run are
-in ``results/late_training.csv`` and ``.json``.
+(``~/.cache/eecl_lite/checkpoints/data-runs``); any study run's checkpoint will do, since every
+method trains the same TD3 agent. Checkpoints are machine-local, so a fresh clone must have
+trained (or resumed) a study run first. The results keep one measurement per CPU type
+(``results/late_training.json``, and ``.csv`` with a ``cpu_type`` column): how slowly a CPU
+computes on subnormal numbers is a property of the CPU, so a run on one type replaces that
+type's earlier measurement and leaves the others'.
 """
 
 from __future__ import annotations
@@ -50,6 +53,20 @@ import torch  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 REPO = Path(__file__).resolve().parent.parent
 TINY = torch.finfo(torch.float32).tiny
+
+
+def measurements(path: Path) -> list[dict]:
+    """The measurements a results file holds, one per CPU type; none if there is no file."""
+    return json.loads(path.read_text())["measurements"] if path.exists() else []
+
+
+def merged(earlier: list[dict], new: dict) -> list[dict]:
+    """``earlier`` with ``new`` in place of the measurement of its CPU type, ordered by CPU type."""
+    from eecl_lite.run_folder import recorded_cpu_type
+
+    kept = {recorded_cpu_type(m): m for m in earlier}
+    kept[recorded_cpu_type(new)] = new
+    return [kept[k] for k in sorted(kept, key=str)]
 
 
 def newest_td3_checkpoint() -> Path | None:
@@ -264,7 +281,6 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     import pandas as pd
 
-    pd.DataFrame(rows).to_csv(RESULTS / "late_training.csv", index=False)
     out = {
         **started,
         "checkpoint": f"{path.parent.name}/{path.name}",
@@ -280,7 +296,18 @@ def main() -> None:
         "subnormals": census,
         "dead_units": dead,
     }
-    (RESULTS / "late_training.json").write_text(json.dumps(out, indent=2) + "\n")
+    from eecl_lite.run_folder import atomic_write, recorded_cpu_type
+
+    # one measurement per CPU type: this one replaces its type's, the other types' stay
+    cpu = recorded_cpu_type(out)
+    every = merged(measurements(RESULTS / "late_training.json"), out)
+    csv_path = RESULTS / "late_training.csv"
+    table = pd.DataFrame(rows).assign(cpu_type=cpu)
+    if csv_path.exists():
+        before = pd.read_csv(csv_path)
+        table = pd.concat([before[before["cpu_type"] != cpu], table]).sort_values("cpu_type", kind="stable")
+    atomic_write(csv_path, table.to_csv(index=False).encode())
+    atomic_write(RESULTS / "late_training.json", (json.dumps({"measurements": every}, indent=2) + "\n").encode())
     print(pd.DataFrame(rows).to_string(index=False))
     print(pd.DataFrame(kernels).to_string(index=False))
     print(pd.DataFrame(census).to_string(index=False))

@@ -84,10 +84,11 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
         sc = meta["scaling"]
         rows.append(("sweep throughput, 2 workers vs 1, beside the machine's own scaling",
                      f"{sc['ratio']:.2f}× (machine: " + ", ".join(f"{k} {v:.2f}×" for k, v in sc["machine"].items()) + ")", None))
-    late = _read(results, "late_training.json")
-    if late is not None:
+    lates = _read(results, "late_training.json")
+    for late in lates["measurements"] if lates is not None else []:  # one per CPU type
         ms = late["median_ms"]
-        rows.append((f"one TD3 update late in a study run (step {late['step']:,}) against a fresh agent of the same shape",
+        rows.append((f"one TD3 update late in a study run (step {late['step']:,}) against a fresh agent of the same shape, "
+                     f"on {late['machine']}",
                      f"{ms['update, late agent']:.2f} against {ms['update, fresh agent']:.2f} ms ({late['late_over_fresh']:.2f}×); "
                      "subnormal Adam moments of dead units", None))
     return pd.DataFrame(rows, columns=["target", "measured", "met"])
