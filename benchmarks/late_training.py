@@ -56,8 +56,30 @@ TINY = torch.finfo(torch.float32).tiny
 
 
 def measurements(path: Path) -> list[dict]:
-    """The measurements a results file holds, one per CPU type; none if there is no file."""
-    return json.loads(path.read_text())["measurements"] if path.exists() else []
+    """The measurements a results file holds, one per CPU type; none if there is no file (a file
+    from before it kept one per CPU type holds a single measurement)."""
+    if not path.exists():
+        return []
+    data = json.loads(path.read_text())
+    return data.get("measurements", [data])
+
+
+def earlier_rows(path: Path, earlier: list[dict]) -> pd.DataFrame:
+    """The timing rows a results CSV holds, with their CPU type (a CSV from before the column
+    existed belongs to the one measurement its JSON held)."""
+    import pandas as pd
+
+    if not path.exists():
+        return pd.DataFrame(columns=["figure", "ms_per_update", "rounds_ms", "cpu_type"])
+    rows = pd.read_csv(path)
+    if "cpu_type" not in rows:
+        if len(earlier) != 1:
+            raise SystemExit(f"{path}: no cpu_type column, and late_training.json holds {len(earlier)} measurements; "
+                             "which CPU type its rows belong to is unknown (delete the CSV to start it again)")
+        from eecl_lite.run_folder import recorded_cpu_type
+
+        rows["cpu_type"] = recorded_cpu_type(earlier[0])
+    return rows
 
 
 def merged(earlier: list[dict], new: dict) -> list[dict]:
@@ -185,6 +207,9 @@ def main() -> None:
     if not path.is_file():
         raise SystemExit(f"--checkpoint {path}: no such file")
     started = provenance()  # when this measurement began, and on what code
+    # the other CPU types' results, read (and checked) before the minutes of timing, not after
+    earlier = measurements(RESULTS / "late_training.json")
+    before = earlier_rows(RESULTS / "late_training.csv", earlier)
     run_dir = REPO / "data" / "runs" / path.parent.name
     if not (run_dir / "config.json").is_file():  # without it every hyperparameter would silently be a default
         raise SystemExit(f"{run_dir / 'config.json'}: missing; the checkpoint's run must be in data/runs")
@@ -300,13 +325,9 @@ def main() -> None:
 
     # one measurement per CPU type: this one replaces its type's, the other types' stay
     cpu = recorded_cpu_type(out)
-    every = merged(measurements(RESULTS / "late_training.json"), out)
-    csv_path = RESULTS / "late_training.csv"
-    table = pd.DataFrame(rows).assign(cpu_type=cpu)
-    if csv_path.exists():
-        before = pd.read_csv(csv_path)
-        table = pd.concat([before[before["cpu_type"] != cpu], table]).sort_values("cpu_type", kind="stable")
-    atomic_write(csv_path, table.to_csv(index=False).encode())
+    every = merged(earlier, out)
+    table = pd.concat([before[before["cpu_type"] != cpu], pd.DataFrame(rows).assign(cpu_type=cpu)]).sort_values("cpu_type", kind="stable")
+    atomic_write(RESULTS / "late_training.csv", table.to_csv(index=False).encode())
     atomic_write(RESULTS / "late_training.json", (json.dumps({"measurements": every}, indent=2) + "\n").encode())
     print(pd.DataFrame(rows).to_string(index=False))
     print(pd.DataFrame(kernels).to_string(index=False))

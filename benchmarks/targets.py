@@ -85,7 +85,7 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
         rows.append(("sweep throughput, 2 workers vs 1, beside the machine's own scaling",
                      f"{sc['ratio']:.2f}× (machine: " + ", ".join(f"{k} {v:.2f}×" for k, v in sc["machine"].items()) + ")", None))
     lates = _read(results, "late_training.json")
-    for late in lates["measurements"] if lates is not None else []:  # one per CPU type
+    for late in lates.get("measurements", [lates]) if lates is not None else []:  # one per CPU type (or an older file's one)
         ms = late["median_ms"]
         rows.append((f"one TD3 update late in a study run (step {late['step']:,}) against a fresh agent of the same shape, "
                      f"on {late['machine']}",

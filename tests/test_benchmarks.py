@@ -1,8 +1,15 @@
 """The benchmark scripts' bookkeeping (their timings are measured by `make bench`, never in tests)."""
 
 import importlib.util
+import json
+
+import pandas as pd
 
 from eecl_lite.experiments import ROOT
+
+XEON_BEFORE_CPU_TYPE = {"machine": "Linux x86_64, Intel(R) Xeon(R) Processor, 2 cores", "step": 428_500}  # no cpu_type field yet
+XEON = {"cpu_type": "x86_64, Intel(R) Xeon(R) Processor", "step": 500_000}
+EPYC = {"cpu_type": "x86_64, AMD EPYC", "step": 139_500}
 
 
 def _script(name: str):
@@ -12,11 +19,28 @@ def _script(name: str):
     return module
 
 
-def test_late_training_keeps_one_measurement_per_cpu_type(tmp_path):
+def test_late_training_keeps_one_measurement_per_cpu_type():
     late = _script("late_training")
-    xeon = {"machine": "Linux x86_64, Intel(R) Xeon(R) Processor, 2 cores", "step": 428_500}  # written before cpu_type existed
-    epyc = {"cpu_type": "x86_64, AMD EPYC", "step": 139_500}
-    again = {"cpu_type": "x86_64, AMD EPYC", "step": 200_000}
-    assert late.merged([xeon], epyc) == [epyc, xeon]  # another type: both kept, in CPU-type order
-    assert late.merged([epyc, xeon], again) == [again, xeon]  # the same type: replaced, the other kept
-    assert late.measurements(tmp_path / "missing.json") == []
+    assert late.merged([XEON_BEFORE_CPU_TYPE], EPYC) == [EPYC, XEON_BEFORE_CPU_TYPE]  # another type: both kept, by type
+    assert late.merged([EPYC, XEON_BEFORE_CPU_TYPE], XEON) == [EPYC, XEON]  # the same type, named either way: replaced
+    assert late.merged([EPYC, XEON], {**EPYC, "step": 200_000}) == [{**EPYC, "step": 200_000}, XEON]
+
+
+def test_late_training_reads_its_older_single_measurement_files(tmp_path):
+    late = _script("late_training")
+    assert late.measurements(tmp_path / "late_training.json") == []
+    (tmp_path / "late_training.json").write_text(json.dumps(XEON_BEFORE_CPU_TYPE))
+    earlier = late.measurements(tmp_path / "late_training.json")
+    assert earlier == [XEON_BEFORE_CPU_TYPE]
+    pd.DataFrame({"figure": ["update, fresh agent"], "ms_per_update": [5.97], "rounds_ms": ["5.97"]}).to_csv(tmp_path / "late.csv", index=False)
+    assert late.earlier_rows(tmp_path / "late.csv", earlier)["cpu_type"].tolist() == ["x86_64, Intel(R) Xeon(R) Processor"]
+
+
+def test_the_targets_table_has_a_late_training_row_per_cpu_type(tmp_path):
+    targets = _script("targets")
+    ms = {"update, late agent": 10.9, "update, fresh agent": 5.97}
+    both = [{**m, "machine": name, "median_ms": ms, "late_over_fresh": 1.82} for m, name in ((EPYC, "an EPYC"), (XEON, "a Xeon"))]
+    (tmp_path / "late_training.json").write_text(json.dumps({"measurements": both}))
+    rows = targets.table(tmp_path)
+    assert [t for t in rows["target"] if "late in a study run" in t] == [
+        f"one TD3 update late in a study run (step {m['step']:,}) against a fresh agent of the same shape, on {m['machine']}" for m in both]

@@ -116,6 +116,9 @@ def test_few_pairs_caution_speaks_exactly_when_the_bootstrap_interval_is_the_ran
         assert v["verdict"] != "inconclusive" and f"{2 * 0.5 ** len(a):.0%}" in few_pairs_caution(a, b)
     assert (v2 := paired_verdict([10.0, 20.0], [37.4, 86.9]))["ci_low"] == 27.4 and v2["ci_high"] == 66.9  # two pairs: exactly their range
     assert few_pairs_caution([10.0, 20.0], [15.0, 12.0]) == ""  # the pairs disagree: the interval spans zero
+    assert few_pairs_caution([1.0, 2.0, 3.0], [2.0, 3.0, 2.5]) == ""  # three pairs, one against the others
+    assert few_pairs_caution([1.0, 2.0], [1.0, 3.0]) == ""  # a pair that did not move
+    assert few_pairs_caution([1.0], [2.0]) == ""  # one pair: no interval to explain
     assert few_pairs_caution([1.0, 2.0, 3.0, 4.0], [2.0, 3.0, 4.0, 5.0]) == ""  # four pairs: the IQM trims, the range bound is gone
     assert few_pairs_caution([1.0, np.nan, 2.0], [2.0, 5.0, 3.0]).startswith("With 2 pairs")  # a missing score is no pair
 
