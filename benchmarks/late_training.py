@@ -18,7 +18,8 @@ normal, 1.18e-38) and the dead ReLU units (zero for every state of 1024 drawn fr
 A unit that is dead gets a zero gradient; Adam's moments then decay by beta1 = 0.9 and
 beta2 = 0.999 per step, but once they are subnormal the rounding of ``0.9 * m`` returns ``m`` (for
 a moment of a few units in the last place), so they never reach zero and every later step
-computes on subnormals, which this CPU handles in slow microcode.
+computes on subnormals, which some CPUs handle in slow microcode (a late update took 1.8x a
+fresh one's time on the Intel Xeon measured here, and about the same on the AMD EPYC).
 
     python benchmarks/late_training.py [--checkpoint PATH] [--updates 200] [--rounds 5]
 
@@ -53,15 +54,6 @@ import torch  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 REPO = Path(__file__).resolve().parent.parent
 TINY = torch.finfo(torch.float32).tiny
-
-
-def measurements(path: Path) -> list[dict]:
-    """The measurements a results file holds, one per CPU type; none if there is no file (a file
-    from before it kept one per CPU type holds a single measurement)."""
-    if not path.exists():
-        return []
-    data = json.loads(path.read_text())
-    return data.get("measurements", [data])
 
 
 def earlier_rows(path: Path, earlier: list[dict]) -> pd.DataFrame:
@@ -208,7 +200,9 @@ def main() -> None:
         raise SystemExit(f"--checkpoint {path}: no such file")
     started = provenance()  # when this measurement began, and on what code
     # the other CPU types' results, read (and checked) before the minutes of timing, not after
-    earlier = measurements(RESULTS / "late_training.json")
+    from targets import late_measurements  # a sibling script: on the path when this one runs as a script
+
+    earlier = late_measurements(RESULTS)
     before = earlier_rows(RESULTS / "late_training.csv", earlier)
     run_dir = REPO / "data" / "runs" / path.parent.name
     if not (run_dir / "config.json").is_file():  # without it every hyperparameter would silently be a default

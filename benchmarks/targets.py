@@ -24,6 +24,14 @@ def _read(results: Path, name: str) -> pd.DataFrame | dict | None:
     return pd.read_csv(path) if path.suffix == ".csv" else json.loads(path.read_text())
 
 
+def late_measurements(results: Path = RESULTS) -> list[dict]:
+    """The late-training measurements (``late_training.json``), one per CPU type; none without
+    the file. A file from before it kept one per CPU type holds a single measurement, and is
+    read as that one: the one place that rule lives (the script, the table, chapter 9)."""
+    data = _read(results, "late_training.json")
+    return [] if data is None else data.get("measurements", [data])
+
+
 def table(results: Path = RESULTS) -> pd.DataFrame:
     """Target, measured value and whether it is met, for every figure the results hold."""
     rows: list[tuple[str, str, bool | None]] = []
@@ -84,8 +92,7 @@ def table(results: Path = RESULTS) -> pd.DataFrame:
         sc = meta["scaling"]
         rows.append(("sweep throughput, 2 workers vs 1, beside the machine's own scaling",
                      f"{sc['ratio']:.2f}× (machine: " + ", ".join(f"{k} {v:.2f}×" for k, v in sc["machine"].items()) + ")", None))
-    lates = _read(results, "late_training.json")
-    for late in lates.get("measurements", [lates]) if lates is not None else []:  # one per CPU type (or an older file's one)
+    for late in late_measurements(results):
         ms = late["median_ms"]
         rows.append((f"one TD3 update late in a study run (step {late['step']:,}) against a fresh agent of the same shape, "
                      f"on {late['machine']}",

@@ -403,13 +403,19 @@ def interval_side(ci_low: float, ci_high: float, higher_is_better: bool = True) 
     return "better" if better else "worse" if worse else "inconclusive"
 
 
+def _finite_pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
+    """Paired scores as arrays, without the pairs where either score is missing: such a pair
+    says nothing about the difference."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)
+    return a[keep], b[keep]
+
+
 def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: bool = True, min_seeds: int = 5) -> dict[str, Any]:
     """The plan's verdict on method b against a over paired seeds: the IQM difference with its
     paired bootstrap interval, and "b better" / "b worse" only when the interval excludes zero,
     else "inconclusive". ``provisional`` when fewer than ``min_seeds`` pairs stand behind it."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    keep = np.isfinite(a) & np.isfinite(b)  # a pair with a missing value says nothing
-    a, b = a[keep], b[keep]
+    a, b = _finite_pairs(a, b)
     d = iqm_difference(a, b, paired=True)
     verdict = interval_side(d["ci_low"], d["ci_high"], higher_is_better)
     return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
@@ -421,9 +427,8 @@ def few_pairs_caution(a: Sequence[float], b: Sequence[float]) -> str:
     difference is a mean of the paired differences b - a and the interval cannot leave their
     range. It excludes zero whenever every pair moved the same way, which two methods that train
     alike do with probability 2 · 0.5^n. A sentence for a page where that is the case, else ""."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    keep = np.isfinite(a) & np.isfinite(b)
-    d = b[keep] - a[keep]
+    a, b = _finite_pairs(a, b)
+    d = b - a
     n = len(d)
     if not 2 <= n <= 3 or not (np.all(d > 0) or np.all(d < 0)):
         return ""
@@ -544,9 +549,7 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     plan's family is all of them, so an adjusted p never falls as the other tests arrive."""
     rows = []
     for name, (a, b) in comparisons.items():
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        keep = np.isfinite(a) & np.isfinite(b)
-        a, b = a[keep], b[keep]
+        a, b = _finite_pairs(a, b)
         row: dict[str, Any] = {"comparison": name, "pairs": len(a)}
         if len(a) >= 2:
             d = iqm_difference(a, b, paired=True)

@@ -27,10 +27,10 @@ def test_late_training_keeps_one_measurement_per_cpu_type():
 
 
 def test_late_training_reads_its_older_single_measurement_files(tmp_path):
-    late = _script("late_training")
-    assert late.measurements(tmp_path / "late_training.json") == []
+    late, targets = _script("late_training"), _script("targets")
+    assert targets.late_measurements(tmp_path) == []
     (tmp_path / "late_training.json").write_text(json.dumps(XEON_BEFORE_CPU_TYPE))
-    earlier = late.measurements(tmp_path / "late_training.json")
+    earlier = targets.late_measurements(tmp_path)
     assert earlier == [XEON_BEFORE_CPU_TYPE]
     pd.DataFrame({"figure": ["update, fresh agent"], "ms_per_update": [5.97], "rounds_ms": ["5.97"]}).to_csv(tmp_path / "late.csv", index=False)
     assert late.earlier_rows(tmp_path / "late.csv", earlier)["cpu_type"].tolist() == ["x86_64, Intel(R) Xeon(R) Processor"]
