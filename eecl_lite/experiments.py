@@ -352,7 +352,9 @@ class Gate:
         scores = ", ".join(f"seed {s}: " + (f"{v:.1f}" if v is not None else "not there yet") for s, v in self.returns.items())
         if self.verdict == "undecided":
             return f"**Learning gate at {self.step:,} steps: not yet decidable** ({scores}; the gate asks for at least {GATE_RETURN:g} on every TD3 pilot seed)."
-        return f"**Learning gate at {self.step:,} steps: {'passed' if self.verdict == 'passed' else 'not passed'}.** TD3's pilot seeds score {scores} (the gate asks for at least {GATE_RETURN:g} on every one)."
+        each = [f"seed {s} " + (f"scores {v:.1f}" if v is not None else "is not there yet") for s, v in self.returns.items()]
+        said = " and ".join([", ".join(each[:-1]), each[-1]]) if len(each) > 1 else "".join(each)
+        return f"**Learning gate at {self.step:,} steps: {'passed' if self.verdict == 'passed' else 'not passed'}.** TD3's pilot {said} (the gate asks for at least {GATE_RETURN:g} on every seed)."
 
 
 def learning_gate(profile: str, store: str | os.PathLike[str], step: int | None = None) -> Gate:
