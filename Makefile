@@ -113,7 +113,7 @@ book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.js
 # The study's page reads the committed prefix of unfinished runs too.
 book/11_study.ipynb: $(wildcard data/runs/*/evals.csv)
 # The performance page plots the benchmarks' results.
-book/09_performance.ipynb: $(wildcard benchmarks/results/*)
+book/09_performance.ipynb: $(wildcard benchmarks/results/*) benchmarks/targets.py
 
 _build/.mathjax: | setup
 	@mkdir -p $@ && rm -rf $@/mathjax && cp -r $(MATHJAX) $@/mathjax

@@ -19,7 +19,7 @@ A unit that is dead gets a zero gradient; Adam's moments then decay by beta1 = 0
 beta2 = 0.999 per step, but once they are subnormal the rounding of ``0.9 * m`` returns ``m`` (for
 a moment of a few units in the last place), so they never reach zero and every later step
 computes on subnormals, which some CPUs handle in slow microcode (a late update took 1.8x a
-fresh one's time on the Intel Xeon measured here, and about the same on the AMD EPYC).
+fresh one's time on the Intel Xeon measured here, and 0.96x on the AMD EPYC).
 
     python benchmarks/late_training.py [--checkpoint PATH] [--updates 200] [--rounds 5]
 
