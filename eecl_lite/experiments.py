@@ -27,10 +27,12 @@ import argparse
 import dataclasses
 import math
 import os
+import importlib.util
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -41,9 +43,22 @@ from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
            "study_runs", "STUDY_GRIDS", "defined_runs", "study_ablation", "study_variants", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
-           "EXTENSION_FACTOR", "study_sweep"]
+           "EXTENSION_FACTOR", "study_sweep", "HEADLINE_GROUPS", "benchmark_script"]
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def benchmark_script(name: str) -> ModuleType:
+    """``benchmarks/<name>.py`` loaded as a module, for the pages and tests that reuse a
+    benchmark's readers (the scripts are run as files by ``make bench``, not installed)."""
+    path = ROOT / "benchmarks" / f"{name}.py"
+    if not path.is_file():
+        known = ", ".join(sorted(f.stem for f in path.parent.glob("*.py")))
+        raise FileNotFoundError(f"no benchmark script {name!r} at {path}: the scripts are {known}")
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # type: ignore[union-attr]  # a file location always has a loader
+    return module
 
 
 @dataclass(frozen=True)
@@ -175,6 +190,11 @@ def variants(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> 
     return [base.replace(method=m, seed=s) for m in ("td3", "eecl", "eecl-authors-code") for s in _seeds(profile, seeds)]
 
 
+#: The groups whose runs are the headline (the pilot's prefixes, amendment 1's primary seeds and
+#: the controls); the ``ablation`` and amendment 2's ``extension`` groups are analysed apart.
+HEADLINE_GROUPS = ("pilot", "primary", "headline")
+
+
 def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
     """The study's runs as ``(group, config)``, in the order the sweep trains them.
 
@@ -265,7 +285,7 @@ def study_variants(profile: str, store: str | os.PathLike[str], defined: Sequenc
     wanted = {(m, s) for m in ("td3", "eecl", "eecl-authors-code") for s in seeds}
     found: dict[tuple[str, int], RunConfig] = {}
     for g, c in defined if defined is not None else defined_runs(profile, store):
-        if g in ("pilot", "primary", "headline") and (c.method, c.seed) in wanted and not c.eecl.standardize:
+        if g in HEADLINE_GROUPS and (c.method, c.seed) in wanted and not c.eecl.standardize:
             found.setdefault((c.method, c.seed), c)
     return [found[k] for k in sorted(found, key=lambda k: (k[1], ("td3", "eecl", "eecl-authors-code").index(k[0])))]
 
@@ -332,7 +352,7 @@ def primary_runs(profile: str, store: str | os.PathLike[str]) -> list[RunConfig]
     (raw states, the paper's ε), every headline seed, compared at ``headline_budget``. Amendment 2's added
     seeds are not among them: the plan analyses them apart, once all have finished."""
     return [c for g, c in current_study_runs(profile, store)
-            if g in ("pilot", "primary", "headline") and c.method in ("td3", "eecl") and not c.eecl.standardize]  # fmt: skip
+            if g in HEADLINE_GROUPS and c.method in ("td3", "eecl") and not c.eecl.standardize]  # fmt: skip
 
 
 #: The plan's learning gate (book/plan.md): both TD3 pilot seeds score at least this much.
@@ -349,8 +369,8 @@ class Gate:
     returns: dict[int, float | None]
 
     def sentence(self) -> str:
-        scores = ", ".join(f"seed {s}: " + (f"{v:.1f}" if v is not None else "not there yet") for s, v in self.returns.items())
         if self.verdict == "undecided":
+            scores = ", ".join(f"seed {s}: " + (f"{v:.1f}" if v is not None else "not there yet") for s, v in self.returns.items())
             return f"**Learning gate at {self.step:,} steps: not yet decidable** ({scores}; the gate asks for at least {GATE_RETURN:g} on every TD3 pilot seed)."
         each = [f"seed {s} " + (f"scores {v:.1f}" if v is not None else "is not there yet") for s, v in self.returns.items()]
         said = " and ".join([", ".join(each[:-1]), each[-1]]) if len(each) > 1 else "".join(each)

@@ -1,33 +1,26 @@
 """The benchmark scripts' bookkeeping (their timings are measured by `make bench`, never in tests)."""
 
-import importlib.util
 import json
 
 import pandas as pd
+import pytest
 
-from eecl_lite.experiments import ROOT
+from eecl_lite.experiments import benchmark_script
 
 XEON_BEFORE_CPU_TYPE = {"machine": "Linux x86_64, Intel(R) Xeon(R) Processor, 2 cores", "step": 428_500}  # no cpu_type field yet
 XEON = {"cpu_type": "x86_64, Intel(R) Xeon(R) Processor", "step": 500_000}
 EPYC = {"cpu_type": "x86_64, AMD EPYC", "step": 139_500}
 
 
-def _script(name: str):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_late_training_keeps_one_measurement_per_cpu_type():
-    late = _script("late_training")
+    late = benchmark_script("late_training")
     assert late.merged([XEON_BEFORE_CPU_TYPE], EPYC) == [EPYC, XEON_BEFORE_CPU_TYPE]  # another type: both kept, by type
     assert late.merged([EPYC, XEON_BEFORE_CPU_TYPE], XEON) == [EPYC, XEON]  # the same type, named either way: replaced
     assert late.merged([EPYC, XEON], {**EPYC, "step": 200_000}) == [{**EPYC, "step": 200_000}, XEON]
 
 
 def test_late_training_reads_its_older_single_measurement_files(tmp_path):
-    late, targets = _script("late_training"), _script("targets")
+    late, targets = benchmark_script("late_training"), benchmark_script("targets")
     assert targets.late_measurements(tmp_path) == []
     (tmp_path / "late_training.json").write_text(json.dumps(XEON_BEFORE_CPU_TYPE))
     earlier = targets.late_measurements(tmp_path)
@@ -37,10 +30,15 @@ def test_late_training_reads_its_older_single_measurement_files(tmp_path):
 
 
 def test_the_targets_table_has_a_late_training_row_per_cpu_type(tmp_path):
-    targets = _script("targets")
+    targets = benchmark_script("targets")
     ms = {"update, late agent": 10.9, "update, fresh agent": 5.97}
     both = [{**m, "machine": name, "median_ms": ms, "late_over_fresh": 1.82} for m, name in ((EPYC, "an EPYC"), (XEON, "a Xeon"))]
     (tmp_path / "late_training.json").write_text(json.dumps({"measurements": both}))
     rows = targets.table(tmp_path)
     assert [t for t in rows["target"] if "late in a study run" in t] == [
         f"one TD3 update late in a study run (step {m['step']:,}) against a fresh agent of the same shape, on {m['machine']}" for m in both]
+
+
+def test_an_unknown_benchmark_script_is_named_with_the_ones_there_are():
+    with pytest.raises(FileNotFoundError, match=r"no benchmark script 'target'.*late_training, .*targets"):
+        benchmark_script("target")

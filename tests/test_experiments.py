@@ -94,6 +94,16 @@ def _fake_gates(monkeypatch, first: str, second: str, added_seeds: tuple[int, ..
 
 
 @pytest.mark.parametrize(("first", "second"), GATES)
+def test_every_study_group_is_the_headline_or_analysed_apart(monkeypatch, first, second):
+    """The pages pick the headline by ``HEADLINE_GROUPS``: a group added to the plan without being
+    placed there or among the ones analysed apart would silently drop out of (or into) it."""
+    _fake_gates(monkeypatch, first, second, added_seeds=(5, 6))
+    groups = {g for g, _ in experiments.current_study_runs("study", "unused")}
+    assert groups - {"ablation", "extension"} <= set(experiments.HEADLINE_GROUPS)
+    assert "pilot" in groups
+
+
+@pytest.mark.parametrize(("first", "second"), GATES)
 def test_the_primary_comparison_is_td3_against_the_papers_eecl_at_the_budget_the_gate_leaves(monkeypatch, first, second):
     """Chapter 4's runs: every headline seed of TD3 and the paper's TD3+EECL, never a control, an
     ablation or amendment 2's added seeds; 500k once the gate failed at 200k (amendment 1), else 200k."""
