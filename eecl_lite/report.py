@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_color"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -122,19 +122,33 @@ def verdict(result: dict[str, float], what: str, metric: str = "final return") -
             "With this few seeds, treat it as a lead to test with more seeds, not a settled result.")  # fmt: skip
 
 
-def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None, palette: str = "colorblind"):
-    """Mean evaluation return over seeds with a 95% bootstrap band, one line per ``hue`` value."""
+def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None, palette: str | dict[str, Any] = "colorblind"):
+    """Evaluation return against steps: each seed a thin line, the mean over seeds a thick one, one
+    colour per ``hue`` value (``palette``: a seaborn palette name, or a colour per value), and the
+    legend gives each value's seed count. With the handful of seeds an RL study has, a bootstrap
+    band would only restate their range, so the seeds themselves are drawn."""
     import matplotlib.pyplot as plt
     import seaborn as sns
+    from matplotlib.ticker import EngFormatter
 
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
-    sns.lineplot(data=evals, x="step", y="return_mean", hue=hue, errorbar=("ci", 95), n_boot=2000, seed=0,
-                 marker="o", ax=ax, palette=palette)  # fmt: skip
+    values = list(dict.fromkeys(evals[hue]))  # in the order the data gives them
+    colours = palette if isinstance(palette, dict) else dict(zip(values, sns.color_palette(palette, len(values))))
+    for value in values:
+        mine = evals[evals[hue] == value]
+        n = mine["seed"].nunique()
+        if n > 1:
+            for _, run in mine.groupby("seed"):
+                ax.plot(run["step"], run["return_mean"], color=colours[value], lw=0.8, alpha=0.35)
+        mean = mine.groupby("step")["return_mean"].mean()
+        ax.plot(mean.index, mean.values, color=colours[value], lw=2, label=f"{value} ({n} seed{'s' * (n != 1)}{', mean' if n > 1 else ''})")
     ax.set_xlabel("environment steps")
+    ax.xaxis.set_major_formatter(EngFormatter(sep=""))  # 100k, not 100000
     ax.set_ylabel("evaluation return (environment reward only)")
     if title:
         ax.set_title(title)
+    ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return ax
 
@@ -196,7 +210,7 @@ def show_replay(frames: list[np.ndarray], title: str, stills_title: str) -> None
 
 
 def plot_knob(runs: pd.DataFrame, knob: str, metric: str = "final", ax=None, baseline: float | None = None, label: str | None = None):
-    """Per-seed points and the mean of ``metric`` against an EECL knob's values."""
+    """Per-seed points and their mean (a diamond) of ``metric`` against an EECL knob's values."""
     import matplotlib.pyplot as plt
     import seaborn as sns
 
@@ -204,11 +218,11 @@ def plot_knob(runs: pd.DataFrame, knob: str, metric: str = "final", ax=None, bas
         _, ax = plt.subplots(figsize=(5.5, 3.8))
     order = sorted(runs[knob].unique())
     sns.stripplot(data=runs, x=knob, y=metric, order=order, color="0.35", size=6, jitter=0.08, ax=ax)
-    sns.pointplot(data=runs, x=knob, y=metric, order=order, errorbar=("ci", 95), n_boot=2000, seed=0,
-                  color="C0", markers="D", linestyles="-", ax=ax)  # fmt: skip
-    if baseline is not None:
-        ax.axhline(baseline, color="C3", ls="--", lw=1.2, label="TD3 (no bonus), mean")
-        ax.legend(loc="best")
+    # the mean of each value, without an interval: three seeds' bootstrap interval is only their range
+    sns.pointplot(data=runs, x=knob, y=metric, order=order, errorbar=None, color="k", markers="D", linestyles="-", ax=ax)
+    if baseline is not None:  # labelled at its right end, where no point can be under the label
+        ax.axhline(baseline, color=COLORS["td3"], ls="--", lw=1.2)
+        ax.annotate("TD3 (no bonus),\nmean", xy=(1.01, baseline), xycoords=("axes fraction", "data"), va="center", fontsize=8, color=COLORS["td3"])
     ax.set_xlabel(label or knob)
     ax.set_ylabel({"final": "final evaluation return", "auc": "mean return over evaluations"}.get(metric, metric))
     ax.grid(alpha=0.3)
@@ -231,6 +245,16 @@ def source(obj: object) -> None:
 #: How the book names the methods.
 LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)", "decay-only": "decay-only control"}
 
+#: One colour per kind of run on every page (seaborn's colorblind palette, skipping its second
+#: orange): a method, or ``eecl-std`` for EECL on standardised states.
+COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#ca9161"}
+
+
+def run_color(config: Any) -> str:
+    """The colour of a run's kind (``COLORS``): its method, or ``eecl-std`` when EECL is shown
+    standardised states, whatever other knob it sets."""
+    return COLORS["eecl-std" if config.method == "eecl" and config.eecl.standardize else config.method]
+
 
 @dataclass
 class KnobStudy:
@@ -240,6 +264,7 @@ class KnobStudy:
     knob: str
     paper_value: float
     evals: pd.DataFrame
+    td3_evals: pd.DataFrame
     episodes: pd.DataFrame
     runs: pd.DataFrame
     td3_runs: pd.DataFrame
@@ -304,7 +329,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
                                               f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs"
                                               if np.isfinite(r.p_holm) else f"not yet computable ({r.pairs} seed pairs have reached {steps:,} steps)")
                  for r in tests.itertuples()]  # fmt: skip
-        return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, summary_table(runs, [knob]), tests, about, "\n".join(lines))
+        return KnobStudy(knob, paper_value, evals, td3_evals, episodes, runs, td3_runs, summary_table(runs, [knob]), tests, about, "\n".join(lines))
     rows = []
     for value, g in runs.groupby(knob):
         for metric in ("final", "auc"):
@@ -330,7 +355,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     stats_cols = ["diff", "ci_low", "ci_high", "p_welch", "p_holm"]
     versus[stats_cols] = versus[stats_cols].round(3)  # rounded for display only, after the lookups above
     about = "each value against plain TD3 (difference of means, TD3+EECL minus TD3, with its 95% bootstrap interval over seeds and Welch's p)"
-    return KnobStudy(knob, paper_value, evals, episodes, runs, td3_runs, summary_table(runs, [knob]), versus, about, "\n".join(lines))
+    return KnobStudy(knob, paper_value, evals, td3_evals, episodes, runs, td3_runs, summary_table(runs, [knob]), versus, about, "\n".join(lines))
 
 
 def _logged(load: Any, configs: Sequence[Any], store: Any) -> pd.DataFrame:

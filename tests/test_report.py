@@ -265,3 +265,27 @@ def test_a_runs_label_names_every_knob_it_sets_away_from_the_papers_value():
     assert run_label(base.replace(threshold=1.7)) == "TD3+EECL (paper), ε = 1.7"
     assert run_label(base.replace(standardize=True, threshold=2.4, reward_decay=0.999499)) == "TD3+EECL (paper), standardised ε = 2.4, γ_e = 0.9995"
     assert run_label(base.replace(method="eecl-authors-code", max_exploration_reward=2.25)) == "TD3+EECL (authors' code), r_max = 2.25"
+
+
+def test_curves_draw_each_seed_and_say_how_many_each_mean_has():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from eecl_lite.report import plot_curves
+
+    evals = pd.DataFrame({"method": ["TD3"] * 4 + ["EECL"] * 2, "seed": [0, 0, 1, 1, 0, 0],
+                          "step": [0, 10, 0, 10, 0, 10], "return_mean": [0.0, 2.0, 0.0, 4.0, 1.0, 1.0]})
+    ax = plot_curves(evals, hue="method")
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["TD3 (2 seeds, mean)", "EECL (1 seed)"]
+    assert len(ax.lines) == 2 + 1 + 1  # TD3's two seeds and their mean; EECL's one seed is its own line
+    assert ax.lines[2].get_ydata().tolist() == [0.0, 3.0]
+
+
+def test_every_kind_of_run_has_its_own_colour():
+    from eecl_lite.config import RunConfig
+    from eecl_lite.report import COLORS, run_color
+
+    assert len(set(COLORS.values())) == len(COLORS)
+    std = RunConfig(method="eecl").replace(standardize=True, threshold=2.4)
+    assert run_color(std) == COLORS["eecl-std"] != run_color(RunConfig(method="eecl")) == COLORS["eecl"]
+    assert run_color(std.replace(max_exploration_reward=0.25)) == COLORS["eecl-std"]  # an ablation keeps its kind's colour
