@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_color"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_color", "REPLAY_EVERY"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -153,12 +153,17 @@ def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None
     return ax
 
 
-def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool = False, size: int = 160,
-                          every: int = 5) -> tuple[list[np.ndarray], float, pd.Series, str]:  # fmt: skip
+#: Every how many control steps a replay keeps a frame (the stills' time stamps follow from it).
+REPLAY_EVERY = 5
+
+
+def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool = False, size: int = 192,
+                          every: int = REPLAY_EVERY, camera: str = "frontview") -> tuple[list[np.ndarray], float, pd.Series, str]:  # fmt: skip
     """Replay a run's lower-median evaluation episode at ``step`` offscreen, from its final policy
     (with ``checkpoint``: the policy saved at ``step``), from the same initial state and with the
     same thread count as the run's evaluation. Returns the frames (every ``every``-th step), the
-    replayed return, the logged episode's row and the policy file used."""
+    replayed return, the logged episode's row and the policy file used. The front camera frames
+    the arm's whole reach, so a cube lifted high stays in view (rendering leaves the physics alone)."""
     from eecl_lite.store import load_eval_episodes, run_dir
     from eecl_lite.video import load_policy, rollout_frames
 
@@ -168,7 +173,7 @@ def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool =
         raise ValueError(f"{config.run_id()}: no evaluation episodes at step {step:,} to replay")
     logged = ep.iloc[(len(ep) - 1) // 2]
     folder, policy_step = run_dir(config, store), (step if checkpoint else None)
-    frames, ret = rollout_frames(folder, episode=int(logged["episode"]), size=size, every=every, step=policy_step)
+    frames, ret = rollout_frames(folder, episode=int(logged["episode"]), size=size, every=every, camera=camera, step=policy_step)
     return frames, ret, logged, load_policy(folder, policy_step)[2]
 
 
@@ -188,22 +193,27 @@ def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str
     return f"the run logged {logged:.1f} on {trained}; this replay ran on {here}, whose float kernels differ"
 
 
-def show_replay(frames: list[np.ndarray], title: str, stills_title: str) -> None:
+def show_replay(frames: list[np.ndarray], title: str, stills_title: str, every: int = REPLAY_EVERY) -> None:
     """An evaluation episode on a page: an animated GIF captioned ``title`` (any browser plays
-    it, no codec needed) and a strip of six evenly spaced stills titled ``stills_title``."""
+    it, no codec needed) and a strip of six evenly spaced stills titled ``stills_title``, each
+    with its control step (frames kept every ``every`` steps, as ``replay_median_episode``)."""
     import base64
     import html
 
     import matplotlib.pyplot as plt
     from IPython.display import HTML, display
 
-    from eecl_lite.video import frame_strip, gif_bytes
+    from eecl_lite.video import frame_strip, gif_bytes, strip_picks
 
     gif = base64.b64encode(gif_bytes(frames, fps=10)).decode()
     caption = html.escape(title)
-    display(HTML(f'<figure><img src="data:image/gif;base64,{gif}" alt="{caption}" width="320"><figcaption>{caption}</figcaption></figure>'))
-    fig, ax = plt.subplots(figsize=(10, 1.9))
+    display(HTML(f'<figure><img src="data:image/gif;base64,{gif}" alt="{caption}" width="384"><figcaption>{caption}</figcaption></figure>'))
+    fig, ax = plt.subplots(figsize=(12, 2.5))
     ax.imshow(frame_strip(frames, 6))
+    width = frames[0].shape[1]
+    for k, i in enumerate(strip_picks(len(frames), 6)):
+        ax.text((k + 0.03) * width, 0.06 * frames[0].shape[0], f"t = {i * every}", fontsize=8, va="top",
+                bbox={"facecolor": "white", "alpha": 0.7, "lw": 0, "pad": 1.5})
     ax.set_axis_off()
     ax.set_title(stills_title, fontsize=9)
     plt.show()

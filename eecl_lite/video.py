@@ -25,7 +25,7 @@ from eecl_lite.config import RunConfig
 from eecl_lite.envs import episode_seed, make_env, render_frame
 from eecl_lite.td3 import Actor
 
-__all__ = ["save_policy", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "gif_bytes", "frame_strip", "POLICY"]
+__all__ = ["save_policy", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "gif_bytes", "frame_strip", "strip_picks", "POLICY"]
 
 POLICY = "policy.npz"
 
@@ -138,7 +138,11 @@ def save_gif(frames: list[np.ndarray], path: Path, fps: int = 10) -> Path:
     return Path(path)
 
 
+def strip_picks(n_frames: int, n: int = 6) -> list[int]:
+    """The indices of ``n`` evenly spaced frames of ``n_frames``, first and last included."""
+    return np.linspace(0, n_frames - 1, n).round().astype(int).tolist()
+
+
 def frame_strip(frames: list[np.ndarray], n: int = 6) -> np.ndarray:
-    """``n`` evenly spaced frames side by side: a still summary of an episode."""
-    picks = np.linspace(0, len(frames) - 1, n).round().astype(int)
-    return np.concatenate([frames[i] for i in picks], axis=1)
+    """``n`` evenly spaced frames side by side (``strip_picks``): a still summary of an episode."""
+    return np.concatenate([frames[i] for i in strip_picks(len(frames), n)], axis=1)

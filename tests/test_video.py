@@ -97,3 +97,10 @@ def test_the_median_episode_replayed_is_the_lower_median_of_the_logged_ones_and_
     assert ret == row["return"] and used == "policy.pt" and len(frames) == 1 + 40 // 20
     with pytest.raises(ValueError, match="no evaluation episodes at step 100"):
         replay_median_episode(config, tmp_path, 100)
+
+
+def test_the_stills_are_evenly_spaced_from_the_first_frame_to_the_last():
+    from eecl_lite.video import strip_picks
+
+    assert strip_picks(11, 6) == [0, 2, 4, 6, 8, 10]
+    assert strip_picks(101, 6)[0] == 0 and strip_picks(101, 6)[-1] == 100
