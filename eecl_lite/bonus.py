@@ -21,7 +21,7 @@ from eecl_lite.config import RunConfig
 from eecl_lite.eecl import EECL
 from eecl_lite.standardize import Standardizer
 
-__all__ = ["Bonus", "DecayOnly", "OnStandardized", "BONUS_METHODS", "method", "bonus_modules", "probe_modules", "AUTHORS_SECOND_MODULE"]
+__all__ = ["Bonus", "DecayOnly", "OnStandardized", "BONUS_METHODS", "method", "bonus_modules", "probe_modules", "bonus_schedules", "bonus_ceiling", "AUTHORS_SECOND_MODULE"]
 
 #: The second EECL module that the authors' ``main.py`` builds (r_max, decay).
 AUTHORS_SECOND_MODULE = {"max_exploration_reward": 0.5, "reward_decay": 0.999}
@@ -123,6 +123,19 @@ def _decay_only(config: RunConfig, state_dim: int) -> list[Bonus]:
 def bonus_modules(config: RunConfig, state_dim: int) -> list[Bonus]:
     """The modules whose bonuses are summed into the stored reward (none for td3)."""
     return BONUS_METHODS[config.method](config, state_dim)
+
+
+def bonus_schedules(config: RunConfig) -> list[tuple[float, float]]:
+    """``(r_max, gamma_e)`` of each module ``bonus_modules`` builds for ``config``, read off modules
+    built on one-number raw states (a schedule never depends on the states or their transform)."""
+    plain = config.replace(standardize=False) if config.eecl.standardize else config
+    return [(float(m.max_exploration_reward), float(m.reward_decay)) for m in bonus_modules(plain, 1)]  # type: ignore[attr-defined]
+
+
+def bonus_ceiling(config: RunConfig) -> float:
+    """The most bonus a run of ``config`` can ever be paid: the sum over its modules of
+    r_max / (1 - gamma_e), the limit of the geometric series r_max * gamma_e**n."""
+    return sum(r_max / (1 - gamma_e) for r_max, gamma_e in bonus_schedules(config))
 
 
 #: Memory size of every probe: fixed, so a probe's numbers depend only on its radius (and the run).

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import math
 import os
-import importlib.util
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass

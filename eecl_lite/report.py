@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_color", "REPLAY_EVERY"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -122,18 +122,21 @@ def verdict(result: dict[str, float], what: str, metric: str = "final return") -
             "With this few seeds, treat it as a lead to test with more seeds, not a settled result.")  # fmt: skip
 
 
-def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None, palette: str | dict[str, Any] = "colorblind"):
+def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None, palette: str | dict[str, Any] = "colorblind",
+                hue_order: Sequence[Any] | None = None):  # fmt: skip
     """Evaluation return against steps: each seed a thin line, the mean over seeds a thick one, one
-    colour per ``hue`` value (``palette``: a seaborn palette name, or a colour per value), and the
-    legend gives each value's seed count. With the handful of seeds an RL study has, a bootstrap
-    band would only restate their range, so the seeds themselves are drawn."""
+    colour per ``hue`` value (``palette``: a seaborn palette name, or a colour per value, taken in
+    ``hue_order``, by default the data's), and the legend gives each value's seed count. With the
+    handful of seeds an RL study has, a bootstrap band would only restate their range, so the
+    seeds themselves are drawn."""
     import matplotlib.pyplot as plt
     import seaborn as sns
     from matplotlib.ticker import EngFormatter
 
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
-    values = list(dict.fromkeys(evals[hue]))  # in the order the data gives them
+    values = list(hue_order) if hue_order is not None else list(dict.fromkeys(evals[hue]))
+    values = [v for v in values if (evals[hue] == v).any()]
     colours = palette if isinstance(palette, dict) else dict(zip(values, sns.color_palette(palette, len(values))))
     for value in values:
         mine = evals[evals[hue] == value]
@@ -162,8 +165,8 @@ def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool =
     """Replay a run's lower-median evaluation episode at ``step`` offscreen, from its final policy
     (with ``checkpoint``: the policy saved at ``step``), from the same initial state and with the
     same thread count as the run's evaluation. Returns the frames (every ``every``-th step), the
-    replayed return, the logged episode's row and the policy file used. The front camera frames
-    the arm's whole reach, so a cube lifted high stays in view (rendering leaves the physics alone)."""
+    replayed return, the logged episode's row and the policy file used (``camera``: robosuite's
+    camera name; rendering leaves the physics alone)."""
     from eecl_lite.store import load_eval_episodes, run_dir
     from eecl_lite.video import load_policy, rollout_frames
 
@@ -257,13 +260,18 @@ LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EE
 
 #: One colour per kind of run on every page (seaborn's colorblind palette, skipping its second
 #: orange): a method, or ``eecl-std`` for EECL on standardised states.
-COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#ca9161"}
+COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#8c510a"}
+
+
+def run_kind(config: Any) -> str:
+    """A run's kind as the study compares them: its method, or ``eecl-std`` for the paper's EECL
+    on standardised states, whatever other knob it sets."""
+    return "eecl-std" if config.method == "eecl" and config.eecl.standardize else config.method
 
 
 def run_color(config: Any) -> str:
-    """The colour of a run's kind (``COLORS``): its method, or ``eecl-std`` when EECL is shown
-    standardised states, whatever other knob it sets."""
-    return COLORS["eecl-std" if config.method == "eecl" and config.eecl.standardize else config.method]
+    """The colour of a run's kind (``COLORS``, ``run_kind``)."""
+    return COLORS[run_kind(config)]
 
 
 @dataclass

@@ -209,3 +209,19 @@ def test_every_method_has_a_registered_bonus_builder():
     from eecl_lite.config import METHODS
 
     assert set(BONUS_METHODS) == set(METHODS)
+
+
+@pytest.mark.parametrize("method", ["td3", "eecl", "eecl-authors-code", "decay-only"])
+def test_a_runs_bonus_ceiling_is_what_its_modules_pay_when_every_state_is_novel(method):
+    """The pages draw ``bonus_ceiling`` as each variant's limit: the modules the run really builds,
+    shown ever-new states, must approach it from below and never pass it."""
+    from eecl_lite.bonus import bonus_ceiling, bonus_modules, bonus_schedules
+    from eecl_lite.config import RunConfig
+
+    config = RunConfig(method=method).replace(threshold=0.5, standardize=False)
+    modules = bonus_modules(config, 1)
+    paid = sum(m.bonus(np.array([float(t)])) for t in range(20_000) for m in modules)  # every state 1 apart: all novel
+    ceiling = bonus_ceiling(config)
+    assert len(bonus_schedules(config)) == len(modules)
+    assert paid <= ceiling and ceiling - paid < 1e-6 * max(ceiling, 1.0)
+    assert bonus_ceiling(config.replace(standardize=True)) == ceiling  # the transform changes who is paid, not how much
