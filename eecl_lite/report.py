@@ -258,8 +258,8 @@ def source(obj: object) -> None:
 #: How the book names the methods.
 LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)", "decay-only": "decay-only control"}
 
-#: One colour per kind of run on every page (seaborn's colorblind palette, skipping its second
-#: orange): a method, or ``eecl-std`` for EECL on standardised states.
+#: One colour per kind of run on every page (``run_kind``): four of seaborn's colorblind palette,
+#: and a dark brown for the authors' code, which sits beside the paper's orange in chapter 8.
 COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#8c510a"}
 
 
