@@ -65,13 +65,19 @@ def steps_to(evals: pd.DataFrame, level: float) -> float:
     return float(hit.min()) if len(hit) else float("nan")
 
 
-def novel_per_window(episodes: pd.DataFrame, column: str, window: int = 10_000) -> pd.DataFrame:
-    """Novel states per ``window`` steps of one run's training episodes, from a probe's
-    per-episode count ``column`` (an episode counts in the window where it ends)."""
+def novel_per_window(episodes: pd.DataFrame, column: str, window: int = 10_000, by: Sequence[str] = ()) -> pd.DataFrame:
+    """Novel states per ``window`` steps of training episodes, from a probe's per-episode count
+    ``column`` (an episode counts in the window where it ends), per group of ``by`` (e.g. one
+    run's ``method`` and ``seed``). Where the episodes carry their ``length``, also the steps
+    in each window and the ``fraction`` of them that were novel."""
+    sums = [column, "length"] if "length" in episodes else [column]
     w = (episodes["step"] - 1) // window
-    out = episodes.assign(window=w).groupby("window")[column].sum().rename("novel").reset_index()
+    out = episodes.assign(window=w).groupby([*by, "window"])[sums].sum().reset_index()
+    out = out.rename(columns={column: "novel", "length": "steps"})
     out["step"] = (out["window"] + 1) * window
-    return out[["step", "novel"]]
+    if "steps" in out:
+        out["fraction"] = out["novel"] / out["steps"]
+    return out[[*by, "step", "novel", *(["steps", "fraction"] if "steps" in out else [])]]
 
 
 def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:

@@ -94,6 +94,18 @@ def test_novel_states_are_counted_per_window_where_the_episode_ends():
     episodes = pd.DataFrame({"step": [500, 1000, 1500, 2000], "novel_raw_0.1": [5, 3, 2, 1]})
     out = novel_per_window(episodes, "novel_raw_0.1", window=1000)
     assert out["step"].tolist() == [1000, 2000] and out["novel"].tolist() == [8, 3]
+    assert list(out.columns) == ["step", "novel"]  # no lengths, so no fraction
+
+
+def test_novel_fraction_per_window_divides_by_the_steps_of_that_window_and_group():
+    from eecl_lite.report import novel_per_window
+
+    episodes = pd.DataFrame({"seed": [0, 0, 0, 1, 1], "step": [500, 1000, 1500, 1000, 2000],
+                             "length": [500, 500, 500, 1000, 1000], "novel_raw_0.1": [50, 150, 100, 1000, 0]})
+    out = novel_per_window(episodes, "novel_raw_0.1", window=1000, by=["seed"])
+    assert out[["seed", "step"]].values.tolist() == [[0, 1000], [0, 2000], [1, 1000], [1, 2000]]
+    assert out["steps"].tolist() == [1000, 500, 1000, 1000]
+    assert out["fraction"].tolist() == [0.2, 0.2, 1.0, 0.0]
 
 
 def test_paired_verdict_needs_the_interval_clear_of_zero_and_knows_which_way_is_better():
