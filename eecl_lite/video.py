@@ -126,7 +126,11 @@ def gif_bytes(frames: list[np.ndarray], fps: int = 10) -> bytes:
 
     from PIL import Image
 
-    images = [Image.fromarray(f) for f in frames]
+    # One palette for the whole clip, and no dithering. Per-frame palettes with dither noise change
+    # nearly every pixel of every frame, which made a replay of 100 frames at 192 px weigh ~2.5 MB;
+    # the shared palette leaves it ~5x smaller and as sharp.
+    palette = Image.fromarray(np.concatenate(frames, axis=0)).quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
     buf = io.BytesIO()
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0, optimize=True)
     return buf.getvalue()

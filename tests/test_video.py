@@ -5,7 +5,7 @@ import torch
 
 from eecl_lite import RunConfig
 from eecl_lite.train import train
-from eecl_lite.video import POLICY, frame_strip, load_policy, rollout_frames, save_gif
+from eecl_lite.video import POLICY, frame_strip, gif_bytes, load_policy, rollout_frames, save_gif
 
 
 def test_finished_lift_run_replays_its_final_evaluation_exactly_from_the_committed_policy(tmp_path):
@@ -104,3 +104,19 @@ def test_the_stills_are_evenly_spaced_from_the_first_frame_to_the_last():
 
     assert strip_picks(11, 6) == [0, 2, 4, 6, 8, 10]
     assert strip_picks(101, 6)[0] == 0 and strip_picks(101, 6)[-1] == 100
+
+
+def test_gif_keeps_every_frame_and_every_colour_of_a_clip_with_few_colours():
+    """The clip's one shared palette loses nothing when the clip has at most 256 colours, even
+    a colour that a single pixel of a single frame shows."""
+    import io
+
+    from PIL import Image, ImageSequence
+
+    rng = np.random.default_rng(0)
+    colours = rng.integers(0, 256, (40, 3), dtype=np.uint8)
+    frames = [colours[rng.integers(0, 39, (16, 16))] for _ in range(30)]
+    frames[13][5, 5] = colours[39]  # a colour no other frame has
+    decoded = [np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(Image.open(io.BytesIO(gif_bytes(frames))))]
+    assert len(decoded) == len(frames)
+    assert all(np.array_equal(a, b) for a, b in zip(decoded, frames))
