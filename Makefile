@@ -110,8 +110,9 @@ book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.js
 	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $(BOOK_PARAMS) $@.src.ipynb $@
 	@rm -f $@.src.ipynb
 
-# The study's page reads the committed prefix of unfinished runs too.
-book/11_study.ipynb: $(wildcard data/runs/*/evals.csv)
+# The study's page reads the committed prefix of unfinished runs too, and every results page
+# says how far each unfinished run has logged (report.page_note; chapter 10's table of runs).
+$(addprefix book/,$(addsuffix .ipynb,03_eecl 04_comparison 08_paper_vs_code 10_reproducing 11_study $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
 # The performance page plots the benchmarks' results.
 book/09_performance.ipynb: $(wildcard benchmarks/results/*) benchmarks/targets.py
 

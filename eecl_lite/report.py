@@ -46,13 +46,14 @@ def held_success(eval_episodes: pd.DataFrame, steps: int = HELD_STEPS) -> pd.Dat
 def per_run(evals: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
     """One row per run: ``final`` (last evaluation's mean return), ``auc`` (the plan's area under
     the curve: the mean over the evaluations after step 0, whose untrained policy says nothing
-    about learning) and ``final_success``."""
+    about learning) and ``final_raw_success`` (the last evaluation's share of episodes that met
+    robosuite's raw any-step criterion once; the plan's held measure is ``held_success``)."""
     keys = [*by, "seed"]
     last_step = evals.groupby(keys)["step"].transform("max")
     final = evals[evals["step"] == last_step].set_index(keys)
     out = pd.DataFrame({
         "final": final["return_mean"],
-        "final_success": final["success_rate"],
+        "final_raw_success": final["success_rate"],
         "auc": evals[evals["step"] > 0].groupby(keys)["return_mean"].mean(),
     })  # fmt: skip
     return out.reset_index()
@@ -88,7 +89,7 @@ def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
         final_std=("final", "std"),
         auc_mean=("auc", "mean"),
         auc_std=("auc", "std"),
-        success_mean=("final_success", "mean"),
+        raw_success_mean=("final_raw_success", "mean"),
     )
     return agg.round(2)
 
@@ -187,9 +188,9 @@ def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool =
 
 
 def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str:
-    """How a replayed return compares with the one the run logged, as a caption says it:
-    "replayed exactly", or, on another CPU type than the one that trained the run, both returns
-    and both types (float kernels differ between types, so a long episode drifts apart). On the
+    """How a replayed return compares with the one the run logged, as a caption says it after
+    the logged return: "replayed exactly", or, on another CPU type than the one that trained the
+    run, the replay's return and both types (float kernels differ between types, so a long episode drifts apart). On the
     same type a difference is a fault in the replay and raises."""
     from eecl_lite.run_folder import cpu_type
     from eecl_lite.store import trained_on
@@ -199,7 +200,7 @@ def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str
     trained, here = trained_on(config, store), cpu_type()
     if trained is None or trained == here:
         raise RuntimeError(f"{config.run_id()}: the replay returned {replayed!r}, the run logged {logged!r}, on the same CPU type ({here})")
-    return f"the run logged {logged:.1f} on {trained}; this replay ran on {here}, whose float kernels differ"
+    return f"replayed here with return {replayed:.1f}: the run trained on {trained}, this replay ran on {here}, whose float kernels differ"
 
 
 def show_replay(frames: list[np.ndarray], title: str, stills_title: str, every: int = REPLAY_EVERY) -> None:
@@ -620,14 +621,21 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
 
 def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
     """The sentence a results page opens with: which profile it shows, how many of its runs have
-    finished (to which budget), and the CPU types that trained the started ones."""
+    finished (to which budget), the step each unfinished one's committed logs reach, and the CPU
+    types that trained the started ones."""
     from collections import Counter
 
-    from eecl_lite.store import is_done, trained_on
+    from eecl_lite.store import is_done, progress, trained_on
 
     done = sum(is_done(c, store) for c in configs)
     budgets = ", ".join(f"{b:,}" for b in sorted({c.total_steps for c in configs}))
     text = f"This page shows the **{profile}** profile: {done} of {len(configs)} runs finished (budget {budgets} steps)."
+    unfinished = [(c, progress(c, store)) for c in configs if not is_done(c, store)]
+    training = [f"{run_label(c)} seed {c.seed} to {step:,}" for c, step in unfinished if step > 0]
+    if training:
+        text += f" Logged so far by the unfinished ones: {'; '.join(training)}."
+    if waiting := sum(step == 0 for _, step in unfinished):
+        text += f" {waiting} not started (or with no evaluation yet)."
     cpus = Counter(cpu for c in configs if (cpu := trained_on(c, store)))
     if cpus:  # bit-reproducible on the CPU type that trained them (chapter 10)
         text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."

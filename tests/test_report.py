@@ -229,6 +229,24 @@ def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
     assert "0 of 4 runs finished" in note
     assert "Trained on x86_64, AMD EPYC (2 runs); x86_64, Intel(R) Xeon(R) Processor (1 run)." in note  # cores do not matter
     assert "Trained on" not in page_note(runs[3:], tmp_path, "study")  # not started: nothing to name
+    assert "4 not started" in note
+
+
+def test_page_note_says_the_step_each_unfinished_run_has_logged(tmp_path):
+    import json
+
+    from eecl_lite import RunConfig
+    from eecl_lite.report import page_note
+
+    runs = [RunConfig(env="Lift", method="td3", seed=s, total_steps=500_000) for s in range(3)]
+    (tmp_path / runs[0].run_id()).mkdir()
+    (tmp_path / runs[0].run_id() / "evals.csv").write_text("step,return_mean\n0,1.0\n20000,5.0\n")
+    (tmp_path / runs[1].run_id()).mkdir()
+    (tmp_path / runs[1].run_id() / "result.json").write_text(json.dumps({"steps": 500_000}))
+    note = page_note(runs, tmp_path, "study")
+    assert "1 of 3 runs finished" in note
+    assert "TD3 seed 0 to 20,000" in note and "seed 1 to" not in note  # the finished one is not listed
+    assert "1 not started" in note
 
 
 def test_a_runs_cpu_type_is_read_from_its_own_field_and_from_older_machine_lines(tmp_path):
@@ -264,7 +282,7 @@ def test_a_replay_must_match_on_the_cpu_type_that_trained_the_run_and_names_both
     with pytest.raises(RuntimeError, match="on the same CPU type"):
         replay_match(here, tmp_path, 105.04, 105.17)
     said = replay_match(there, tmp_path, 105.04, 105.17)
-    assert "logged 105.2 on x86_64, Some Other CPU" in said and cpu_type() in said
+    assert "return 105.0" in said and "trained on x86_64, Some Other CPU" in said and cpu_type() in said
 
 
 def test_a_runs_label_names_every_knob_it_sets_away_from_the_papers_value():
