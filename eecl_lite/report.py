@@ -563,8 +563,10 @@ class PrimaryComparison:
         """The comparison in one paragraph, opening with ``what`` and ``verdict`` in bold."""
         text = (f"**{what}, {self.budget:,} steps. {verdict}** on {len(self.seeds)} paired seeds: IQM TD3 {iqm(self.td3):.1f}, "
                 f"TD3+EECL {iqm(self.eecl):.1f}, difference {self.diff:+.1f} (95% paired stratified bootstrap CI "
-                f"[{self.ci_low:.1f}, {self.ci_high:.1f}]); P(TD3+EECL > TD3) = {self.p_improvement:.2f}. With this spread and "
-                f"seed count the smallest detectable difference of means (α = 0.05, power 0.8) is {self.mde:.1f}.")
+                f"[{self.ci_low:.1f}, {self.ci_high:.1f}]); P(TD3+EECL > TD3) = {self.p_improvement:.2f} (rliable's definition: a "
+                f"TD3+EECL run against a TD3 run, over all {len(self.td3) * len(self.eecl)} pairings; on the same seed TD3+EECL "
+                f"scores higher in {int(np.sum(self.eecl > self.td3))} of {len(self.seeds)}). With the two methods' seed-to-seed "
+                f"spreads and this seed count the smallest detectable difference of means (α = 0.05, power 0.8) is {self.mde:.1f}.")
         if len(self.seeds) < PRIMARY_PAIRS:
             text += f" With {len(self.seeds)} seed pairs the bootstrap interval is little more than the spread of the paired differences."
         if self.budget in SAC_ANCHOR:

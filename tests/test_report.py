@@ -185,6 +185,8 @@ def test_the_primary_comparison_pairs_seeds_and_names_a_direction_only_when_the_
     assert "little more than the spread" in four.sentence("x", "y") and "SAC" not in four.sentence("x", "y")
     mixed = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 12.0, 2: 35.0, 3: 33.0, 4: 58.0}}), 500)
     assert mixed.direction == "inconclusive" and mixed.verdict("passed", 200).text == "Inconclusive"
+    wins = int(sum(mixed.eecl > mixed.td3))  # the same-seed count is said beside rliable's all-pairings probability
+    assert f"over all 25 pairings; on the same seed TD3+EECL scores higher in {wins} of 5" in mixed.sentence("x", "y")
     assert mixed.verdict("passed", 200).claim == "not shown"
     worse = primary_comparison(_evals({"eecl": td3, "td3": better}), 500)
     assert worse.direction == "EECL hurts" and worse.diff < 0 and worse.verdict("passed", 200).claim == "contradicted"
