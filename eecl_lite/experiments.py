@@ -439,10 +439,10 @@ class SeedCount:
             text += (f" Amendment 2 adds {seed_list(self.added)} of TD3 and TD3+EECL ({pairs} pairs in all, at most "
                      f"{EXTENSION_FACTOR}× the plan's), after every other run of the plan has finished or failed.")
             if pairs < self.needed:
-                five = len(self.returns)  # the same formula at the plan's pairs, so the two numbers compare
+                planned = len(self.returns)  # the same formula at the plan's pairs, so the two numbers compare
                 text += (f" That is fewer than the rule asks for: with TD3's spread for both methods, {pairs} pairs detect a "
-                         f"difference of about {min_detectable_effect(self.sd, self.sd, pairs, pairs):.1f} (and {five} pairs "
-                         f"about {min_detectable_effect(self.sd, self.sd, five, five):.1f}), not {0.2 * self.centre:.1f}. "
+                         f"difference of about {min_detectable_effect(self.sd, self.sd, pairs, pairs):.1f} (and {planned} pairs "
+                         f"about {min_detectable_effect(self.sd, self.sd, planned, planned):.1f}), not {0.2 * self.centre:.1f}. "
                          "The primary comparison's smallest detectable difference uses both methods' spreads instead.")
         else:
             text += " The plan's seeds suffice; amendment 2 adds none."

@@ -627,17 +627,19 @@ def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
     types that trained the started ones."""
     from collections import Counter
 
-    from eecl_lite.store import is_done, progress, trained_on
+    from eecl_lite.store import is_done, is_failed, progress, trained_on
 
     done = sum(is_done(c, store) for c in configs)
     budgets = ", ".join(f"{b:,}" for b in sorted({c.total_steps for c in configs}))
     text = f"This page shows the **{profile}** profile: {done} of {len(configs)} runs finished (budget {budgets} steps)."
     unfinished = [(c, progress(c, store)) for c in configs if not is_done(c, store)]
-    training = [f"{run_label(c)} seed {c.seed} to {step:,}" for c, step in unfinished if step > 0]
-    if training:
-        text += f" Logged so far by the unfinished ones: {'; '.join(training)}."
+    # the step of the last committed evaluation (a checkpoint may be a little further on)
+    said = [f"{run_label(c)} seed {c.seed} to {step:,}" + (" (failed there)" if is_failed(c, store) else "")
+            for c, step in unfinished if step > 0]
+    if said:
+        text += f" The unfinished ones' logs reach: {'; '.join(said)} (their last evaluation)."
     if waiting := sum(step == 0 for _, step in unfinished):
-        text += f" {waiting} not started (or with no evaluation yet)."
+        text += f" {waiting} with no evaluation past step 0 yet (most not started)."
     cpus = Counter(cpu for c in configs if (cpu := trained_on(c, store)))
     if cpus:  # bit-reproducible on the CPU type that trained them (chapter 10)
         text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."

@@ -5,6 +5,7 @@ import pytest
 
 from eecl_lite import experiments
 from eecl_lite.novelty_scan import radius_at
+from eecl_lite.seed_statistics import min_detectable_effect
 from eecl_lite.standardize import DATA
 
 
@@ -69,6 +70,9 @@ def test_seed_rule_adds_seeds_only_once_all_five_are_there_and_at_most_doubles_t
     assert (count.step, count.needed, count.added) == (500_000, needed, added)
     assert ("not computable" in count.sentence()) == (needed is None)
     assert ("fewer than the rule asks for" in count.sentence()) == (needed is not None and needed > 10)  # the cap is said
+    if needed is not None and needed > 10:  # what 10 pairs detect, beside 5 pairs' by the same formula
+        ten, five = (min_detectable_effect(count.sd, count.sd, n, n) for n in (10, 5))
+        assert f"10 pairs detect a difference of about {ten:.1f} (and 5 pairs about {five:.1f})" in count.sentence()
 
 
 def test_added_seeds_come_last_as_td3_and_eecl_pairs_and_leave_every_other_run_id_alone():

@@ -185,8 +185,9 @@ def test_the_primary_comparison_pairs_seeds_and_names_a_direction_only_when_the_
     assert "little more than the spread" in four.sentence("x", "y") and "SAC" not in four.sentence("x", "y")
     mixed = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 12.0, 2: 35.0, 3: 33.0, 4: 58.0}}), 500)
     assert mixed.direction == "inconclusive" and mixed.verdict("passed", 200).text == "Inconclusive"
-    wins = int(sum(mixed.eecl > mixed.td3))  # the same-seed count is said beside rliable's all-pairings probability
-    assert f"over all 25 pairings; on the same seed TD3+EECL scores higher in {wins} of 5" in mixed.sentence("x", "y")
+    said = mixed.sentence("x", "y")  # the same-seed count (seeds 0, 2 and 4) beside rliable's all-pairings probability
+    assert "over all 25 pairings; on the same seed TD3+EECL scores higher in 3 of 5" in said
+    assert "the two methods' seed-to-seed spreads" in said
     assert mixed.verdict("passed", 200).claim == "not shown"
     worse = primary_comparison(_evals({"eecl": td3, "td3": better}), 500)
     assert worse.direction == "EECL hurts" and worse.diff < 0 and worse.verdict("passed", 200).claim == "contradicted"
@@ -231,7 +232,7 @@ def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
     assert "0 of 4 runs finished" in note
     assert "Trained on x86_64, AMD EPYC (2 runs); x86_64, Intel(R) Xeon(R) Processor (1 run)." in note  # cores do not matter
     assert "Trained on" not in page_note(runs[3:], tmp_path, "study")  # not started: nothing to name
-    assert "4 not started" in note
+    assert "4 with no evaluation past step 0" in note
 
 
 def test_page_note_says_the_step_each_unfinished_run_has_logged(tmp_path):
@@ -247,8 +248,10 @@ def test_page_note_says_the_step_each_unfinished_run_has_logged(tmp_path):
     (tmp_path / runs[1].run_id() / "result.json").write_text(json.dumps({"steps": 500_000}))
     note = page_note(runs, tmp_path, "study")
     assert "1 of 3 runs finished" in note
-    assert "TD3 seed 0 to 20,000" in note and "seed 1 to" not in note  # the finished one is not listed
-    assert "1 not started" in note
+    assert "TD3 seed 0 to 20,000 (their" in note and "seed 1 to" not in note  # the finished one is not listed
+    assert "1 with no evaluation past step 0" in note
+    (tmp_path / runs[0].run_id() / "failed.json").write_text("{}")  # a diverged run is not still training
+    assert "TD3 seed 0 to 20,000 (failed there)" in page_note(runs, tmp_path, "study")
 
 
 def test_a_runs_cpu_type_is_read_from_its_own_field_and_from_older_machine_lines(tmp_path):

@@ -120,3 +120,18 @@ def test_gif_keeps_every_frame_and_every_colour_of_a_clip_with_few_colours():
     decoded = [np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(Image.open(io.BytesIO(gif_bytes(frames))))]
     assert len(decoded) == len(frames)
     assert all(np.array_equal(a, b) for a, b in zip(decoded, frames))
+
+
+def test_gif_of_a_clip_with_many_colours_uses_one_palette_for_every_frame():
+    """A rendered scene has thousands of colours. One palette for the whole clip keeps a pixel
+    that does not change the same in every frame, so the GIF stores only what moves."""
+    import io
+
+    from PIL import Image, ImageSequence
+
+    y, x = np.mgrid[0:64, 0:64]
+    frames = [np.stack([x * 4, y * 4, np.full_like(x, 8 * t)], axis=-1).astype(np.uint8) for t in range(30)]  # 4096 colours each
+    decoded = np.stack([np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(Image.open(io.BytesIO(gif_bytes(frames))))])
+    assert len(decoded) == len(frames)
+    assert len(np.unique(decoded.reshape(-1, 3), axis=0)) <= 256  # per-frame palettes would give each frame its own 256
+    assert np.abs(decoded.astype(int) - np.stack(frames)).max() <= 64  # no dither: the nearest palette colour, not noise
