@@ -440,10 +440,12 @@ class SeedCount:
                      f"{EXTENSION_FACTOR}× the plan's), after every other run of the plan has finished or failed.")
             if pairs < self.needed:
                 planned = len(self.returns)  # the same formula at the plan's pairs, so the two numbers compare
+                at_planned = (f" (and {planned} pairs about {min_detectable_effect(self.sd, self.sd, planned, planned):.1f})"
+                              if planned else "")
                 text += (f" That is fewer than the rule asks for: with TD3's spread for both methods, {pairs} pairs detect a "
-                         f"difference of about {min_detectable_effect(self.sd, self.sd, pairs, pairs):.1f} (and {planned} pairs "
-                         f"about {min_detectable_effect(self.sd, self.sd, planned, planned):.1f}), not {0.2 * self.centre:.1f}. "
-                         "The primary comparison's smallest detectable difference uses both methods' spreads instead.")
+                         f"difference of about {min_detectable_effect(self.sd, self.sd, pairs, pairs):.1f}{at_planned}, not "
+                         f"{0.2 * self.centre:.1f}. The primary comparison's smallest detectable difference uses both methods' "
+                         "spreads instead.")
         else:
             text += " The plan's seeds suffice; amendment 2 adds none."
         return text

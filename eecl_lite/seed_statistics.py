@@ -54,6 +54,8 @@ def performance_profile(scores: Sequence[float], thresholds: Sequence[float]) ->
 def min_detectable_effect(sd_a: float, sd_b: float, n_a: int, n_b: int, alpha: float = 0.05, power: float = 0.8) -> float:
     """The smallest difference of means a two-sided test at ``alpha`` detects with ``power``,
     given the seed-to-seed standard deviations and seed counts (normal approximation)."""
+    if n_a < 1 or n_b < 1:
+        raise ValueError(f"min_detectable_effect needs at least one seed per method, got n_a={n_a} and n_b={n_b}")
     z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
     return float(z * np.sqrt(sd_a**2 / n_a + sd_b**2 / n_b))
 

@@ -56,6 +56,8 @@ def test_seed_count_follows_the_plan_and_never_drops_below_five():
     assert seeds_needed(sd=1.0, delta=10.0) == 5
     assert seeds_needed(sd=1.0, delta=1.0) == 16  # 2 * (1.96 + 0.84)^2 = 15.7
     assert min_detectable_effect(1.0, 1.0, 16, 16) == pytest.approx(0.99, abs=0.01)
+    with pytest.raises(ValueError, match="at least one seed per method, got n_a=0"):
+        min_detectable_effect(1.0, 1.0, 0, 5)
 
 
 @pytest.mark.parametrize(("sd", "delta"), [(1.0, 0.0), (1.0, -2.0), (float("nan"), 1.0), (float("inf"), 1.0)])
