@@ -43,7 +43,7 @@ from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
            "study_runs", "STUDY_GRIDS", "defined_runs", "study_ablation", "study_variants", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
-           "EXTENSION_FACTOR", "study_sweep", "HEADLINE_GROUPS", "benchmark_script"]
+           "EXTENSION_FACTOR", "TRAINING_ORDER", "study_sweep", "HEADLINE_GROUPS", "benchmark_script"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -476,6 +476,13 @@ def seed_count(profile: str, store: str | os.PathLike[str]) -> SeedCount:
     return SeedCount(step, returns, needed, tuple(range(max(p.seeds) + 1, max(p.seeds) + 1 + max(0, more))), sd, centre)
 
 
+#: The groups of amendment 1's runs in the order ``study_sweep`` trains them (book/plan.md). By
+#: amendment 3 the ablations come before the rest of the headline: a 100k-step ablation run
+#: finishes within the sitting it starts in, a 500k-step run only if its checkpoint survives to
+#: the next one (checkpoints stay on the machine that wrote them). Order only: no run changes.
+TRAINING_ORDER = ("primary", "ablation", "headline")
+
+
 def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> int:
     """The study in the plan's order, with its learning gate between the stages.
 
@@ -487,8 +494,9 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
        still leaves them paired.
     3. After the gate at the pilot's budget, the runs of the plan's amendment 1
        (``long_study_runs``), group after group: the primary pair's other seeds to the pilot's
-       budget whatever the gate says, then, only if it passed, the rest of the headline and the
-       ablations. Each group goes seed by seed (its list order), without a milestone.
+       budget whatever the gate says, then, only if it passed, the ablations and the rest of the
+       headline (``TRAINING_ORDER``, amendment 3). Each group goes seed by seed (its list order),
+       without a milestone.
     4. Once those have finished (or failed), the plan's seed rule on TD3's seeds there
        (``seed_count``), and the seeds it adds (amendment 2), if the second gate passed.
     """
@@ -520,7 +528,7 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
         print("the second gate cannot be taken (a pilot run failed or its logs are missing): nothing else is trained", flush=True)
         return 0
     defined = long_study_runs(profile, again.verdict == "passed")
-    stages = [[c for g, c in defined if g == group] for group in ("primary", "headline", "ablation")]
+    stages = [[c for g, c in defined if g == group] for group in TRAINING_ORDER]
     print(f"plan amendment 1 (book/plan.md): {sum(map(len, stages))} more runs, the headline at {full:,} steps"
           + ("" if again.verdict == "passed" else " (the primary comparison only: the gate failed again)"), flush=True)  # fmt: skip
     worst = 0

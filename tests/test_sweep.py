@@ -132,7 +132,8 @@ def test_failed_gates_train_only_what_the_plan_releases(tmp_path):
 def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, second):
     """Gate failed at 200k: the pilot alone, 100k at a time, to 500k. Then, group after group and
     each seed by seed: td3/eecl seeds 2-4 at 500k unless the second gate is undecided, and the
-    rest of the headline, the ablations and then the seeds amendment 2's rule adds only if it passed."""
+    ablations, the rest of the headline (amendment 3's order) and then the seeds amendment 2's
+    rule adds only if it passed."""
     from eecl_lite import experiments, sweep as sweep_module
 
     calls = []
@@ -156,7 +157,7 @@ def test_after_two_gates_the_sweep_follows_the_plans_amendment(monkeypatch, seco
     if second == "failed":
         assert len(later) == 1 and counted == []
         return
-    headline, ablations, extension = later[1][0], later[2][0], later[3][0]
+    ablations, headline, extension = later[1][0], later[2][0], later[3][0]  # amendment 3: ablations first
     assert counted == [4 + 3] and len(later) == 4 and len(headline) == 13 and all(c.total_steps == 500_000 for c in headline)
     assert [(c.method, c.seed, c.total_steps) for c in extension] == [(m, s, 500_000) for s in (5, 6) for m in ("td3", "eecl")]
     assert [c.seed for c in headline] == sorted(c.seed for c in headline)  # seed by seed
