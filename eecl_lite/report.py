@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -79,6 +79,19 @@ def novel_per_window(episodes: pd.DataFrame, column: str, window: int = 10_000, 
     if "steps" in out:
         out["fraction"] = out["novel"] / out["steps"]
     return out[[*by, "step", "novel", *(["steps", "fraction"] if "steps" in out else [])]]
+
+
+def novel_rate(episodes: pd.DataFrame, column: str, window: int = 10_000) -> pd.Series:
+    """Each run's mean novel states per ``window`` steps, indexed by ``run_id``: the mean over
+    its windows of ``novel_per_window`` (the novelty claim's number for one run)."""
+    return novel_per_window(episodes, column, window, by=["run_id"]).groupby("run_id")["novel"].mean()
+
+
+def common_steps(frame: pd.DataFrame, group: str = "method", unit: str = "seed") -> pd.Series:
+    """True on the rows of ``frame`` at a ``step`` that every ``unit`` of their ``group`` has
+    reached (a run still training would otherwise weigh its group towards early steps)."""
+    units_at_step = frame.groupby([group, "step"])[unit].transform("nunique")
+    return units_at_step == frame.groupby(group)[unit].transform("nunique")
 
 
 def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
@@ -190,8 +203,8 @@ def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool =
 def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str:
     """How a replayed return compares with the one the run logged, as a caption says it after
     the logged return: "replayed exactly", or, on another CPU type than the one that trained the
-    run, the replay's return and both types (float kernels differ between types, so a long episode drifts apart). On the
-    same type a difference is a fault in the replay and raises."""
+    run, the replay's return and both types (float kernels differ between types, so a long
+    episode drifts apart). On the same type a difference is a fault in the replay and raises."""
     from eecl_lite.run_folder import cpu_type
     from eecl_lite.store import trained_on
 
@@ -629,10 +642,10 @@ def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
 
     from eecl_lite.store import is_done, is_failed, progress, trained_on
 
-    done = sum(is_done(c, store) for c in configs)
+    finished = [is_done(c, store) for c in configs]
     budgets = ", ".join(f"{b:,}" for b in sorted({c.total_steps for c in configs}))
-    text = f"This page shows the **{profile}** profile: {done} of {len(configs)} runs finished (budget {budgets} steps)."
-    unfinished = [(c, progress(c, store)) for c in configs if not is_done(c, store)]
+    text = f"This page shows the **{profile}** profile: {sum(finished)} of {len(configs)} runs finished (budget {budgets} steps)."
+    unfinished = [(c, progress(c, store)) for c, done in zip(configs, finished) if not done]
     # the step of the last committed evaluation (a checkpoint may be a little further on)
     said = [f"{run_label(c)} seed {c.seed} to {step:,}" + (" (failed there)" if is_failed(c, store) else "")
             for c, step in unfinished if step > 0]

@@ -110,6 +110,23 @@ def test_novel_fraction_per_window_divides_by_the_steps_of_that_window_and_group
     assert out["fraction"].tolist() == [0.2, 0.2, 1.0, 0.0]
 
 
+def test_a_runs_novel_rate_is_its_mean_over_its_own_windows():
+    from eecl_lite.report import novel_rate
+
+    episodes = pd.DataFrame({"run_id": ["a", "a", "a", "b", "b"], "step": [500, 1000, 1500, 1000, 3000],
+                             "novel_raw_0.1": [5, 3, 2, 10, 20]})
+    rate = novel_rate(episodes, "novel_raw_0.1", window=1000)
+    assert rate.to_dict() == {"a": 5.0, "b": 15.0}  # a: windows of 8 and 2; b: 10 and 20 (its empty window is not one)
+
+
+def test_common_steps_keeps_only_the_steps_every_seed_of_a_method_has_reached():
+    from eecl_lite.report import common_steps
+
+    frame = pd.DataFrame({"method": ["td3"] * 5 + ["eecl"] * 2, "seed": [0, 1, 0, 1, 0, 0, 1],
+                          "step": [0, 0, 10, 10, 20, 0, 0]})
+    assert common_steps(frame).tolist() == [True, True, True, True, False, True, True]
+
+
 def test_paired_verdict_needs_the_interval_clear_of_zero_and_knows_which_way_is_better():
     from eecl_lite.report import paired_verdict
 
