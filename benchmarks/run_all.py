@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-for script in ("env_step.py", "update_time.py", "eecl_cost.py", "eecl_grid_crossover.py", "throughput.py", "late_training.py", "eecl_share.py", "td3_parity.py"):
+for script in ("env_step.py", "update_time.py", "eecl_cost.py", "eecl_grid_crossover.py", "throughput.py", "late_training.py", "eecl_share.py", "td3_parity.py", "sweep_scaling.py"):
     print(f"== {script}", flush=True)
     subprocess.run([sys.executable, str(HERE / script)], check=True)
 print("== the targets", flush=True)
