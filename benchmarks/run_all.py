@@ -5,7 +5,9 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-for script in ("env_step.py", "update_time.py", "eecl_cost.py", "eecl_grid_crossover.py", "throughput.py", "late_training.py", "eecl_share.py", "td3_parity.py", "sweep_scaling.py"):
+SCRIPTS = ("env_step.py", "update_time.py", "eecl_cost.py", "eecl_grid_crossover.py", "throughput.py", "late_training.py",
+           "eecl_share.py", "td3_parity.py", "sweep_scaling.py")
+for script in SCRIPTS:
     print(f"== {script}", flush=True)
     subprocess.run([sys.executable, str(HERE / script)], check=True)
 print("== the targets", flush=True)

@@ -8,9 +8,10 @@ processes would do little more work than one, and each run would take nearly twi
 beside another as alone; a checkpoint lives only on the machine that wrote it, so one run at a
 time would then be the way to finish a long run within a sitting. Each process is timed from
 entering ``train()`` to its return, for ``steps`` training steps after the 1000-step warm-up,
-whose cost (timed the same way, alone and in pairs) is taken off; evaluation is off, so these
-are training rates early in a run, not a study run's overall rate. Results are kept per CPU
-type in ``results/sweep_scaling.json``.
+whose cost (timed the same way, alone and in pairs) is taken off. Evaluation time is excluded
+(one episode at step 0 and one at the end), so these are training rates early in a run, not a
+study run's overall rate. Every measurement is kept, per CPU type, in
+``results/sweep_scaling.json``: hosts of one type have differed.
 
     python benchmarks/sweep_scaling.py [--steps 3000]
 
@@ -38,7 +39,7 @@ WARMUP = 1000  # the study's uniform-random warm-up: timed apart, so only traini
 
 
 def study_steps(total: int) -> dict:
-    """Wall seconds of ``total`` steps of a study TD3 run (evaluation off), and when it ran."""
+    """Wall seconds of ``total`` steps of a study TD3 run (evaluation time excluded), and when it ran."""
     import torch
 
     torch.set_num_threads(1)
@@ -60,12 +61,12 @@ def main() -> None:
     if args.steps < 1:
         parser.error(f"--steps must be >= 1, got {args.steps}")
     full = WARMUP + args.steps
-    # one process at a time, each fresh, then two at once
+    # every timed run in a fresh process, so none inherits another's warmed-up torch: one at a time, then two at once
     with mp.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
         warm = pool.apply(study_steps, (WARMUP,))
         one = pool.apply(study_steps, (full,))
         machine_one = {kind: pool.apply(spin, (kind,)) for kind in ("matrix products", "pure Python")}
-    with mp.get_context("spawn").Pool(2) as pool:
+    with mp.get_context("spawn").Pool(2, maxtasksperchild=1) as pool:
         warm_pair = pool.map(study_steps, [WARMUP, WARMUP], chunksize=1)
         pair = pool.map(study_steps, [full, full], chunksize=1)
         machine_two = {kind: sum(pool.map(spin, [kind] * 2, chunksize=1)) for kind in ("matrix products", "pure Python")}
@@ -91,7 +92,7 @@ def main() -> None:
     }  # fmt: skip
     path = RESULTS / "sweep_scaling.json"
     kept = json.loads(path.read_text()) if path.exists() else {}
-    kept[cpu_type()] = entry  # one entry per CPU type: the types differ, and each keeps its own
+    kept.setdefault(cpu_type(), []).append(entry)  # appended, not replaced: two hosts of one type can scale differently
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "sweep_scaling.json.tmp").write_text(json.dumps(kept, indent=2) + "\n")
     (RESULTS / "sweep_scaling.json.tmp").replace(path)

@@ -365,7 +365,8 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
                  f"{len(family)} ablation tests, the {len(family) - tested} not yet computable counted at p = 1")
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
                                               f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs"
-                                              if np.isfinite(r.p_holm) else f"not yet computable ({_pairs_reached(r.pairs)} {steps:,} steps; a test needs 2)")
+                                              if np.isfinite(r.p_holm)
+                                              else f"not yet computable ({_pairs_reached(r.pairs)} {steps:,} steps; a test needs 2)")
                  for r in tests.itertuples()]  # fmt: skip
         return KnobStudy(knob, paper_value, evals, td3_evals, episodes, runs, td3_runs, summary_table(runs, [knob]), tests, about, "\n".join(lines))
     rows = []
