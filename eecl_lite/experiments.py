@@ -478,8 +478,9 @@ def seed_count(profile: str, store: str | os.PathLike[str]) -> SeedCount:
 
 #: The groups of amendment 1's runs in the order ``study_sweep`` trains them (book/plan.md). By
 #: amendment 3 the ablations come before the rest of the headline: a 100k-step ablation run
-#: finishes within the sitting it starts in, a 500k-step run only if its checkpoint survives to
-#: the next one (checkpoints stay on the machine that wrote them). Order only: no run changes.
+#: (about an hour here) can finish within the sitting it starts in, a 500k-step run only if its
+#: checkpoint survives to the next one (checkpoints stay on the machine that wrote them). Order
+#: only: no run changes.
 TRAINING_ORDER = ("primary", "ablation", "headline")
 
 

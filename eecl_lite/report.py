@@ -24,7 +24,7 @@ from scipy import stats
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
+           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_use", "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -81,10 +81,50 @@ def novel_per_window(episodes: pd.DataFrame, column: str, window: int = 10_000, 
     return out[[*by, "step", "novel", *(["steps", "fraction"] if "steps" in out else [])]]
 
 
-def novel_rate(episodes: pd.DataFrame, column: str, window: int = 10_000) -> pd.Series:
+def novel_rate(episodes: pd.DataFrame, column: str, window: int = 10_000, run_ids: Sequence[str] | None = None) -> pd.Series:
     """Each run's mean novel states per ``window`` steps, indexed by ``run_id``: the mean over
-    its windows of ``novel_per_window`` (the novelty claim's number for one run)."""
-    return novel_per_window(episodes, column, window, by=["run_id"]).groupby("run_id")["novel"].mean()
+    its windows of ``novel_per_window`` (the novelty claim's number for one run). ``run_ids``:
+    the runs to return, in that order, NaN for one without training episodes."""
+    rate = novel_per_window(episodes, column, window, by=["run_id"]).groupby("run_id")["novel"].mean()
+    return rate if run_ids is None else rate.reindex(list(run_ids))
+
+
+#: The columns of ``bonus_use``, one row per knob value.
+BONUS_COLUMNS = ("novel fraction", "bonus collected", "environment reward collected", "bonus below 1% by step",
+                 "90% of bonus paid by step")
+
+
+def bonus_paid_by(episodes: pd.DataFrame, by: Sequence[str], share: float = 0.9) -> pd.Series:
+    """The step by which each run (a group of ``by``, e.g. a knob and ``seed``) had been paid
+    ``share`` of the bonus its logged training episodes hold, counted at episode ends; a run
+    that paid no bonus has no such step and no row."""
+    if not 0 < share <= 1:
+        raise ValueError(f"share must be in (0, 1], got {share}")
+    ep = episodes.sort_values([*by, "step"])
+    runs = ep.groupby(list(by))["bonus_sum"]
+    total = runs.transform("sum")
+    paid = runs.cumsum() / total.where(total > 0)  # NaN throughout a run without bonus
+    return ep[paid >= share - 1e-12].groupby(list(by))["step"].min()  # tolerance: the last episode's sum may round below 1
+
+
+def bonus_use(episodes: pd.DataFrame, knob: str) -> pd.DataFrame:
+    """What each value of ``knob`` did while training, the mean over its seeds of each run's
+    ``BONUS_COLUMNS``: the fraction of training steps whose s' was novel, the bonus and the
+    environment reward collected, the first episode end whose bonus fell below 1% of the run's
+    first episode's (NaN if none did) and ``bonus_paid_by`` at nine tenths."""
+    if episodes.empty:
+        return pd.DataFrame(columns=list(BONUS_COLUMNS))
+    ep = episodes.sort_values([knob, "seed", "step"])
+    per_seed = ep.groupby([knob, "seed"])
+    first = per_seed["bonus_sum"].transform("first")
+    columns = [
+        per_seed["novel_states"].sum() / per_seed["length"].sum(),
+        per_seed["bonus_sum"].sum(),
+        per_seed["env_return"].sum(),
+        ep[ep["bonus_sum"] < 0.01 * first].groupby([knob, "seed"])["step"].min(),
+        bonus_paid_by(ep, [knob, "seed"]),
+    ]
+    return pd.DataFrame({name: col.groupby(knob).mean() for name, col in zip(BONUS_COLUMNS, columns)})
 
 
 def common_steps(frame: pd.DataFrame, group: str = "method", unit: str = "seed") -> pd.Series:

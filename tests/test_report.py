@@ -119,6 +119,51 @@ def test_a_runs_novel_rate_is_its_mean_over_its_own_windows():
     assert rate.to_dict() == {"a": 5.0, "b": 15.0}  # a: windows of 8 and 2; b: 10 and 20 (its empty window is not one)
 
 
+def test_novel_rate_gives_nan_for_a_requested_run_without_training_episodes():
+    from eecl_lite.report import novel_rate
+
+    episodes = pd.DataFrame({"run_id": ["a", "a"], "step": [500, 1000], "novel_raw_0.1": [5, 3]})
+    rate = novel_rate(episodes, "novel_raw_0.1", window=1000, run_ids=["b", "a"])
+    assert rate.index.tolist() == ["b", "a"]
+    assert np.isnan(rate["b"]) and rate["a"] == 8.0
+
+
+def _bonus_episodes() -> pd.DataFrame:
+    """Two values of a knob: value 1 pays 6, 3, 1 over seed 0's episodes and 4, 4, 2 over seed 1's;
+    value 2 pays nothing on its one seed (shuffled, so the functions must sort by step)."""
+    rows = [(1, 0, 500, 6.0), (1, 0, 1000, 3.0), (1, 0, 1500, 1.0),
+            (1, 1, 500, 4.0), (1, 1, 1000, 4.0), (1, 1, 1500, 2.0),
+            (2, 0, 500, 0.0), (2, 0, 1000, 0.0)]  # fmt: skip
+    frame = pd.DataFrame(rows, columns=["threshold", "seed", "step", "bonus_sum"])
+    frame = frame.assign(length=500, novel_states=[500, 250, 0, 500, 500, 0, 50, 0], env_return=1.0)
+    return frame.sample(frac=1.0, random_state=0)
+
+
+def test_bonus_paid_by_is_the_first_episode_end_past_the_share_and_skips_runs_without_bonus():
+    from eecl_lite.report import bonus_paid_by
+
+    by90 = bonus_paid_by(_bonus_episodes(), ["threshold", "seed"])
+    assert by90.to_dict() == {(1, 0): 1000, (1, 1): 1500}  # seed 0 has 9 of its 10 by step 1000, seed 1 only 8
+    half = bonus_paid_by(_bonus_episodes(), ["threshold", "seed"], share=0.5)
+    assert half.to_dict() == {(1, 0): 500, (1, 1): 1000}  # seed 0: 6 of 10 at once; seed 1: 4 of 10, then 8
+    assert bonus_paid_by(_bonus_episodes(), ["threshold", "seed"], share=1.0).to_dict() == {(1, 0): 1500, (1, 1): 1500}
+    with pytest.raises(ValueError, match="share"):
+        bonus_paid_by(_bonus_episodes(), ["threshold", "seed"], share=0.0)
+
+
+def test_bonus_use_averages_each_runs_numbers_over_the_seeds_of_a_value():
+    from eecl_lite.report import BONUS_COLUMNS, bonus_use
+
+    out = bonus_use(_bonus_episodes(), "threshold")
+    assert out.columns.tolist() == list(BONUS_COLUMNS)
+    assert out.loc[1, "novel fraction"] == pytest.approx((750 / 1500 + 1000 / 1500) / 2)
+    assert out.loc[1, "bonus collected"] == 10.0 and out.loc[2, "bonus collected"] == 0.0
+    assert out.loc[1, "environment reward collected"] == 3.0
+    assert np.isnan(out.loc[1, "bonus below 1% by step"])  # no episode paid under 1% of its run's first
+    assert out.loc[1, "90% of bonus paid by step"] == 1250 and np.isnan(out.loc[2, "90% of bonus paid by step"])
+    assert bonus_use(_bonus_episodes().iloc[:0], "threshold").columns.tolist() == list(BONUS_COLUMNS)
+
+
 def test_common_steps_keeps_only_the_steps_every_seed_of_a_method_has_reached():
     from eecl_lite.report import common_steps
 
