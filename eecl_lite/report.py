@@ -455,17 +455,18 @@ KNOB_SYMBOLS = {"threshold": "ε", "max_exploration_reward": "r_max", "reward_de
 
 def run_label(config: Any) -> str:
     """A run's method as the pages name it, with every EECL knob it sets away from the paper's
-    value, e.g. "TD3+EECL (paper), standardised ε = 2.4, r_max = 0.25"; TD3 has no knobs."""
+    value, e.g. "TD3+EECL (paper) on standardised states, ε = 2.4, r_max = 0.25" (its ε always
+    shown there, since the paper's 0.1 is on raw states); TD3 has no knobs."""
     from eecl_lite.config import EECLConfig
 
     label = LABELS.get(config.method, config.method)
     if config.method == "td3":
         return label
     paper, e = EECLConfig(), config.eecl
-    parts = [f"standardised ε = {e.threshold:.4g}"] if e.standardize else []
+    parts = [f"ε = {e.threshold:.4g}"] if e.standardize else []
     parts += [f"{KNOB_SYMBOLS[k]} = {getattr(e, k):.4g}" for k in KNOB_SYMBOLS
               if getattr(e, k) != getattr(paper, k) and not (k == "threshold" and e.standardize)]  # fmt: skip
-    return ", ".join([label, *parts])
+    return ", ".join([label + (" on standardised states" if e.standardize else ""), *parts])
 
 
 def _pairs_reached(n: int) -> str:

@@ -362,7 +362,7 @@ def test_a_runs_label_names_every_knob_it_sets_away_from_the_papers_value():
     assert run_label(base) == "TD3+EECL (paper)"
     assert run_label(base.replace(method="td3", threshold=2.0)) == "TD3"  # TD3 has no bonus, so no knobs
     assert run_label(base.replace(threshold=1.7)) == "TD3+EECL (paper), ε = 1.7"
-    assert run_label(base.replace(standardize=True, threshold=2.4, reward_decay=0.999499)) == "TD3+EECL (paper), standardised ε = 2.4, γ_e = 0.9995"
+    assert run_label(base.replace(standardize=True, threshold=2.4, reward_decay=0.999499)) == "TD3+EECL (paper) on standardised states, ε = 2.4, γ_e = 0.9995"
     assert run_label(base.replace(method="eecl-authors-code", max_exploration_reward=2.25)) == "TD3+EECL (authors' code), r_max = 2.25"
 
 
