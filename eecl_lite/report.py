@@ -23,8 +23,12 @@ from scipy import stats
 
 from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
 
-__all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed",
-           "holm", "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution", "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_use", "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
+__all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed", "holm",
+           "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
+           "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_use", "BONUS_COLUMNS",
+           "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict",
+           "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study",
+           "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -97,21 +101,25 @@ BONUS_COLUMNS = ("novel fraction", "bonus collected", "environment reward collec
 def bonus_paid_by(episodes: pd.DataFrame, by: Sequence[str], share: float = 0.9) -> pd.Series:
     """The step by which each run (a group of ``by``, e.g. a knob and ``seed``) had been paid
     ``share`` of the bonus its logged training episodes hold, counted at episode ends; a run
-    that paid no bonus has no such step and no row."""
+    that paid no bonus has no such step and no row. Shares are compared with a tolerance of
+    1e-12: a running sum rounds differently from the total, so 0.7 + 0.2 of 1.0 is 0.8999…,
+    and without it ``share=1`` would miss many runs' last episode."""
     if not 0 < share <= 1:
         raise ValueError(f"share must be in (0, 1], got {share}")
+    by = [by] if isinstance(by, str) else list(by)
     ep = episodes.sort_values([*by, "step"])
-    runs = ep.groupby(list(by))["bonus_sum"]
+    runs = ep.groupby(by)["bonus_sum"]
     total = runs.transform("sum")
     paid = runs.cumsum() / total.where(total > 0)  # NaN throughout a run without bonus
-    return ep[paid >= share - 1e-12].groupby(list(by))["step"].min()  # tolerance: the last episode's sum may round below 1
+    return ep[paid >= share - 1e-12].groupby(by)["step"].min()
 
 
 def bonus_use(episodes: pd.DataFrame, knob: str) -> pd.DataFrame:
     """What each value of ``knob`` did while training, the mean over its seeds of each run's
     ``BONUS_COLUMNS``: the fraction of training steps whose s' was novel, the bonus and the
     environment reward collected, the first episode end whose bonus fell below 1% of the run's
-    first episode's (NaN if none did) and ``bonus_paid_by`` at nine tenths."""
+    first episode's, and ``bonus_paid_by`` at nine tenths. The last two are means over the seeds
+    that got there (NaN if none did)."""
     if episodes.empty:
         return pd.DataFrame(columns=list(BONUS_COLUMNS))
     ep = episodes.sort_values([knob, "seed", "step"])
@@ -523,11 +531,12 @@ def _finite_pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, n
 def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: bool = True, min_seeds: int = 5) -> dict[str, Any]:
     """The plan's verdict on method b against a over paired seeds: the IQM difference with its
     paired bootstrap interval, and "b better" / "b worse" only when the interval excludes zero,
-    else "inconclusive". ``provisional`` when fewer than ``min_seeds`` pairs stand behind it."""
+    else "inconclusive". ``provisional`` when fewer than ``min_seeds`` pairs stand behind it.
+    ``iqm_a`` and ``iqm_b`` are over the same pairs (a pair with a missing score is left out)."""
     a, b = _finite_pairs(a, b)
     d = iqm_difference(a, b, paired=True)
     verdict = interval_side(d["ci_low"], d["ci_high"], higher_is_better)
-    return {**d, "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
+    return {**d, "iqm_a": iqm(a), "iqm_b": iqm(b), "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
 
 
 def few_pairs_caution(a: Sequence[float], b: Sequence[float]) -> str:

@@ -129,13 +129,13 @@ def test_novel_rate_gives_nan_for_a_requested_run_without_training_episodes():
 
 
 def _bonus_episodes() -> pd.DataFrame:
-    """Two values of a knob: value 1 pays 6, 3, 1 over seed 0's episodes and 4, 4, 2 over seed 1's;
-    value 2 pays nothing on its one seed (shuffled, so the functions must sort by step)."""
+    """Two values of a knob: value 1 pays 6, 3, 1 over seed 0's episodes and 4, 4, 2, 0.01 over
+    seed 1's; value 2 pays nothing on its one seed (shuffled, so the functions must sort by step)."""
     rows = [(1, 0, 500, 6.0), (1, 0, 1000, 3.0), (1, 0, 1500, 1.0),
-            (1, 1, 500, 4.0), (1, 1, 1000, 4.0), (1, 1, 1500, 2.0),
+            (1, 1, 500, 4.0), (1, 1, 1000, 4.0), (1, 1, 1500, 2.0), (1, 1, 2000, 0.01),
             (2, 0, 500, 0.0), (2, 0, 1000, 0.0)]  # fmt: skip
     frame = pd.DataFrame(rows, columns=["threshold", "seed", "step", "bonus_sum"])
-    frame = frame.assign(length=500, novel_states=[500, 250, 0, 500, 500, 0, 50, 0], env_return=1.0)
+    frame = frame.assign(length=500, novel_states=[500, 250, 0, 500, 500, 0, 0, 50, 0], env_return=1.0)
     return frame.sample(frac=1.0, random_state=0)
 
 
@@ -143,12 +143,20 @@ def test_bonus_paid_by_is_the_first_episode_end_past_the_share_and_skips_runs_wi
     from eecl_lite.report import bonus_paid_by
 
     by90 = bonus_paid_by(_bonus_episodes(), ["threshold", "seed"])
-    assert by90.to_dict() == {(1, 0): 1000, (1, 1): 1500}  # seed 0 has 9 of its 10 by step 1000, seed 1 only 8
+    assert by90.to_dict() == {(1, 0): 1000, (1, 1): 1500}  # seed 0 has 9 of its 10 by step 1000, seed 1 only 8 of 10.01
     half = bonus_paid_by(_bonus_episodes(), ["threshold", "seed"], share=0.5)
-    assert half.to_dict() == {(1, 0): 500, (1, 1): 1000}  # seed 0: 6 of 10 at once; seed 1: 4 of 10, then 8
-    assert bonus_paid_by(_bonus_episodes(), ["threshold", "seed"], share=1.0).to_dict() == {(1, 0): 1500, (1, 1): 1500}
+    assert half.to_dict() == {(1, 0): 500, (1, 1): 1000}  # seed 0: 6 of 10 at once; seed 1: 4, then 8
+    assert bonus_paid_by(_bonus_episodes(), ["threshold", "seed"], share=1.0).to_dict() == {(1, 0): 1500, (1, 1): 2000}
     with pytest.raises(ValueError, match="share"):
         bonus_paid_by(_bonus_episodes(), ["threshold", "seed"], share=0.0)
+
+
+def test_bonus_paid_by_counts_a_share_that_rounding_left_a_hair_short():
+    from eecl_lite.report import bonus_paid_by
+
+    episodes = pd.DataFrame({"seed": 0, "step": [500, 1000, 1500], "bonus_sum": [0.7, 0.2, 0.1]})
+    assert (0.7 + 0.2) / 1.0 < 0.9  # the running share after two episodes, in floating point
+    assert bonus_paid_by(episodes, "seed").to_dict() == {0: 1000}  # a plain column name works as well as a list
 
 
 def test_bonus_use_averages_each_runs_numbers_over_the_seeds_of_a_value():
@@ -156,10 +164,11 @@ def test_bonus_use_averages_each_runs_numbers_over_the_seeds_of_a_value():
 
     out = bonus_use(_bonus_episodes(), "threshold")
     assert out.columns.tolist() == list(BONUS_COLUMNS)
-    assert out.loc[1, "novel fraction"] == pytest.approx((750 / 1500 + 1000 / 1500) / 2)
-    assert out.loc[1, "bonus collected"] == 10.0 and out.loc[2, "bonus collected"] == 0.0
-    assert out.loc[1, "environment reward collected"] == 3.0
-    assert np.isnan(out.loc[1, "bonus below 1% by step"])  # no episode paid under 1% of its run's first
+    assert out.loc[1, "novel fraction"] == pytest.approx((750 / 1500 + 1000 / 2000) / 2)
+    assert out.loc[1, "bonus collected"] == pytest.approx(10.005) and out.loc[2, "bonus collected"] == 0.0
+    assert out.loc[1, "environment reward collected"] == 3.5
+    assert out.loc[1, "bonus below 1% by step"] == 2000  # only seed 1 got there (0.01 < 1% of 4): the mean is over it alone
+    assert np.isnan(out.loc[2, "bonus below 1% by step"])  # 0 is not below 1% of 0
     assert out.loc[1, "90% of bonus paid by step"] == 1250 and np.isnan(out.loc[2, "90% of bonus paid by step"])
     assert bonus_use(_bonus_episodes().iloc[:0], "threshold").columns.tolist() == list(BONUS_COLUMNS)
 
@@ -181,6 +190,13 @@ def test_paired_verdict_needs_the_interval_clear_of_zero_and_knows_which_way_is_
     assert paired_verdict(b, a, higher_is_better=False)["verdict"] == "better"  # fewer steps to a level
     mixed = paired_verdict([10.0, 20.0], [15.0, 12.0])
     assert mixed["verdict"] == "inconclusive" and mixed["provisional"]
+
+
+def test_paired_verdict_gives_each_methods_iqm_over_the_pairs_it_compared():
+    from eecl_lite.report import paired_verdict
+
+    v = paired_verdict([10.0, 20.0, np.nan, 1000.0], [12.0, 25.0, 30.0, np.nan])  # only the first two pairs have both scores
+    assert v["pairs"] == 2 and v["iqm_a"] == 15.0 and v["iqm_b"] == 18.5 and v["diff"] == pytest.approx(3.5)
 
 
 def test_few_pairs_caution_speaks_exactly_when_the_bootstrap_interval_is_the_range_of_the_pairs():
@@ -362,7 +378,8 @@ def test_a_runs_label_names_every_knob_it_sets_away_from_the_papers_value():
     assert run_label(base) == "TD3+EECL (paper)"
     assert run_label(base.replace(method="td3", threshold=2.0)) == "TD3"  # TD3 has no bonus, so no knobs
     assert run_label(base.replace(threshold=1.7)) == "TD3+EECL (paper), ε = 1.7"
-    assert run_label(base.replace(standardize=True, threshold=2.4, reward_decay=0.999499)) == "TD3+EECL (paper) on standardised states, ε = 2.4, γ_e = 0.9995"
+    standardised = base.replace(standardize=True, threshold=2.4, reward_decay=0.999499)
+    assert run_label(standardised) == "TD3+EECL (paper) on standardised states, ε = 2.4, γ_e = 0.9995"
     assert run_label(base.replace(method="eecl-authors-code", max_exploration_reward=2.25)) == "TD3+EECL (authors' code), r_max = 2.25"
 
 
