@@ -61,6 +61,9 @@ def main() -> None:
     if args.steps < 1:
         parser.error(f"--steps must be >= 1, got {args.steps}")
     full = WARMUP + args.steps
+    from eecl_lite.run_folder import cpu_type, provenance
+
+    began = provenance()  # before the timing, so its "started" is when the measurement began
     # every timed run in a fresh process, so none inherits another's warmed-up torch: one at a time, then two at once
     with mp.get_context("spawn").Pool(1, maxtasksperchild=1) as pool:
         warm = pool.apply(study_steps, (WARMUP,))
@@ -79,10 +82,8 @@ def main() -> None:
     alone = args.steps / (one["train_s"] - warm["train_s"])
     warm_two = sum(p["train_s"] for p in warm_pair) / 2
     each_of_two = [args.steps / (p["train_s"] - warm_two) for p in pair]
-    from eecl_lite.run_folder import cpu_type, provenance
-
     entry = {
-        "provenance": provenance(),
+        "provenance": began,
         "steps": args.steps,
         "one_process_steps_per_s": alone,
         "two_processes_steps_per_s_each": each_of_two,
