@@ -413,6 +413,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
                  f"{len(family)} ablation tests, the {len(family) - tested} not yet computable counted at p = 1")
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
                                               f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs"
+                                              + (f". {r.caution}" if r.caution else "")
                                               if np.isfinite(r.p_holm)
                                               else f"not yet computable ({_pairs_reached(r.pairs)} {steps:,} steps; a test needs 2)")
                  for r in tests.itertuples()]  # fmt: skip
@@ -663,8 +664,9 @@ def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | 
 def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]], alpha: float = 0.05) -> pd.DataFrame:
     """The plan's secondary comparisons as one Holm-corrected family: for each ``name: (a, b)``
     of paired scores (seed order), the paired IQM difference b - a with its bootstrap interval,
-    a paired t-test's p, Holm's adjusted p across the family, and the verdict ("b higher",
-    "b lower" only when the adjusted p is below ``alpha``, else "inconclusive"). Comparisons
+    a paired t-test's p, Holm's adjusted p across the family, the verdict ("b higher",
+    "b lower" only when the adjusted p is below ``alpha``, else "inconclusive") and, for an
+    inconclusive one, ``few_pairs_caution`` (empty unless it applies). Comparisons
     with fewer than two pairs are listed, not tested, and count in the family at p = 1: the
     plan's family is all of them, so an adjusted p never falls as the other tests arrive."""
     rows = []
@@ -686,6 +688,8 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
         "not tested (fewer than 2 pairs)" if not np.isfinite(q) else ("b higher" if d > 0 else "b lower") if q < alpha else "inconclusive"
         for q, d in zip(table["p_holm"].astype(float), table["diff"].astype(float))
     ]
+    # an inconclusive row whose bootstrap interval clears zero only because it has 2-3 pairs says why
+    table["caution"] = [few_pairs_caution(*pair) if v == "inconclusive" else "" for pair, v in zip(comparisons.values(), table["verdict"])]
     return table
 
 

@@ -241,6 +241,16 @@ def test_the_secondary_family_is_holm_corrected_together_and_skips_what_cannot_b
     assert lower["verdict"].iloc[0] == "b lower" and lower["diff"].iloc[0] < 0
 
 
+def test_the_family_says_why_an_inconclusive_interval_clear_of_zero_is_only_the_pairs_range():
+    from eecl_lite.report import few_pairs_caution, holm_family
+
+    a, b = [50.0, 80.0], [20.0, 70.0]  # both pairs fell, by 30 and 10: the interval is [-30, -10], the t-test weak
+    table = holm_family({"two pairs, same way": (a, b), "two pairs, both ways": (a, [60.0, 70.0])}).set_index("comparison")
+    assert table.loc["two pairs, same way", "verdict"] == "inconclusive" and table.loc["two pairs, same way", "ci_high"] < 0
+    assert table.loc["two pairs, same way", "caution"] == few_pairs_caution(a, b) != ""
+    assert table.loc["two pairs, both ways", "caution"] == ""  # one rose, one fell: nothing to explain
+
+
 def _evals(scores: dict[str, dict[int, float]], step: int = 500) -> pd.DataFrame:
     return pd.DataFrame([{"method": m, "seed": s, "step": step, "return_mean": v} for m, by in scores.items() for s, v in by.items()])
 
