@@ -25,10 +25,10 @@ from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed", "holm",
            "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
-           "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_use", "BONUS_COLUMNS",
+           "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use", "BONUS_COLUMNS",
            "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict",
            "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study",
-           "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
+           "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "knob_text", "tests_text", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -114,25 +114,33 @@ def bonus_paid_by(episodes: pd.DataFrame, by: Sequence[str], share: float = 0.9)
     return ep[paid >= share - 1e-12].groupby(by)["step"].min()
 
 
-def bonus_use(episodes: pd.DataFrame, knob: str) -> pd.DataFrame:
-    """What each value of ``knob`` did while training, the mean over its seeds of each run's
+def bonus_per_run(episodes: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
+    """What each run (a group of ``by``, e.g. a knob and ``seed``) did while training, its
     ``BONUS_COLUMNS``: the fraction of training steps whose s' was novel, the bonus and the
     environment reward collected, the first episode end whose bonus fell below 1% of the run's
-    first episode's, and ``bonus_paid_by`` at nine tenths. The last two are means over the seeds
-    that got there (NaN if none did)."""
+    first episode's, and ``bonus_paid_by`` at nine tenths (the last two NaN where the run never
+    got there)."""
+    by = [by] if isinstance(by, str) else list(by)
     if episodes.empty:
         return pd.DataFrame(columns=list(BONUS_COLUMNS))
-    ep = episodes.sort_values([knob, "seed", "step"])
-    per_seed = ep.groupby([knob, "seed"])
-    first = per_seed["bonus_sum"].transform("first")
+    ep = episodes.sort_values([*by, "step"])
+    runs = ep.groupby(by)
+    first = runs["bonus_sum"].transform("first")
     columns = [
-        per_seed["novel_states"].sum() / per_seed["length"].sum(),
-        per_seed["bonus_sum"].sum(),
-        per_seed["env_return"].sum(),
-        ep[ep["bonus_sum"] < 0.01 * first].groupby([knob, "seed"])["step"].min(),
-        bonus_paid_by(ep, [knob, "seed"]),
+        runs["novel_states"].sum() / runs["length"].sum(),
+        runs["bonus_sum"].sum(),
+        runs["env_return"].sum(),
+        ep[ep["bonus_sum"] < 0.01 * first].groupby(by)["step"].min(),
+        bonus_paid_by(ep, by),
     ]
-    return pd.DataFrame({name: col.groupby(knob).mean() for name, col in zip(BONUS_COLUMNS, columns)})
+    return pd.DataFrame(dict(zip(BONUS_COLUMNS, columns)))
+
+
+def bonus_use(episodes: pd.DataFrame, knob: str) -> pd.DataFrame:
+    """``bonus_per_run`` of each seed, averaged per value of ``knob``; the two steps are means
+    over the seeds that got there (NaN if none did)."""
+    per_seed = bonus_per_run(episodes, [knob, "seed"])
+    return per_seed if per_seed.empty else per_seed.groupby(knob).mean()
 
 
 def common_steps(frame: pd.DataFrame, group: str = "method", unit: str = "seed") -> pd.Series:
@@ -408,7 +416,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
         mine = (family["knob"] == knob) & (family["value"].isin(values) if values is not None else True)
         tests = family[mine].drop(columns="knob").reset_index(drop=True)
         tested = int(family["p_holm"].notna().sum())
-        about = (f"each value against the paper's {paper_value:.4g}, paired by seed: the IQM difference of the evaluation return at "
+        about = (f"each value against the paper's {knob_text(paper_value)}, paired by seed: the IQM difference of the evaluation return at "
                  f"{steps:,} steps with its 95% paired bootstrap interval and a paired t-test, Holm-corrected across the plan's "
                  f"{len(family)} ablation tests, the {len(family) - tested} not yet computable counted at p = 1")
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
@@ -462,6 +470,13 @@ def _logged(load: Any, configs: Sequence[Any], store: Any) -> pd.DataFrame:
 KNOB_SYMBOLS = {"threshold": "ε", "max_exploration_reward": "r_max", "reward_decay": "γ_e"}
 
 
+def knob_text(value: float) -> str:
+    """A knob's value as the pages write it: to 6 significant figures, which gives back every
+    grid value exactly (the γ_e grid is rounded to 6 decimals), so a reader can copy it into a
+    config and get the same run."""
+    return f"{value:.6g}"
+
+
 def run_label(config: Any) -> str:
     """A run's method as the pages name it, with every EECL knob it sets away from the paper's
     value, e.g. "TD3+EECL (paper) on standardised states, ε = 2.4, r_max = 0.25" (its ε always
@@ -472,8 +487,8 @@ def run_label(config: Any) -> str:
     if config.method == "td3":
         return label
     paper, e = EECLConfig(), config.eecl
-    parts = [f"ε = {e.threshold:.4g}"] if e.standardize else []
-    parts += [f"{KNOB_SYMBOLS[k]} = {getattr(e, k):.4g}" for k in KNOB_SYMBOLS
+    parts = [f"ε = {knob_text(e.threshold)}"] if e.standardize else []
+    parts += [f"{KNOB_SYMBOLS[k]} = {knob_text(getattr(e, k))}" for k in KNOB_SYMBOLS
               if getattr(e, k) != getattr(paper, k) and not (k == "threshold" and e.standardize)]  # fmt: skip
     return ", ".join([label + (" on standardised states" if e.standardize else ""), *parts])
 
@@ -505,13 +520,32 @@ def ablation_family(profile: str, store: Any = None, defined: Sequence[tuple[str
             if v == paper:
                 continue
             seeds = sorted(set(score[v].index) & set(score[paper].index))
-            name = f"{KNOB_SYMBOLS[knob]} = {v:.4g} (b) against {paper:.4g} (a)"
+            name = f"{KNOB_SYMBOLS[knob]} = {knob_text(v)} (b) against {knob_text(paper)} (a)"
             comparisons[name] = (score[paper].loc[seeds].to_numpy(), score[v].loc[seeds].to_numpy())
             which.append((knob, v))
     table = holm_family(comparisons)
     table.insert(0, "knob", [k for k, _ in which])
     table.insert(1, "value", [v for _, v in which])
     return table
+
+
+def tests_text(tests: pd.DataFrame, knob: str) -> pd.DataFrame:
+    """One knob's rows of ``ablation_family`` as an ablation page prints them, narrow enough for
+    the page: the value tested (each against the paper's, which the page says), the pairs, the
+    IQM difference and its interval to one decimal, p and Holm's p to three, and the verdict;
+    "-" where a test is not yet computable."""
+    def num(x: float, fmt: str) -> str:
+        return fmt.format(x) if np.isfinite(x) else "-"
+
+    return pd.DataFrame({
+        f"{KNOB_SYMBOLS[knob]} (b)": [knob_text(v) for v in tests["value"]],
+        "pairs": tests["pairs"].to_numpy(),
+        "difference": [num(d, "{:+.1f}") for d in tests["diff"].astype(float)],
+        "95% CI": [f"[{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else "-" for lo, hi in zip(tests["ci_low"].astype(float), tests["ci_high"].astype(float))],
+        "p": [num(p, "{:.3f}") for p in tests["p"].astype(float)],
+        "Holm p": [num(q, "{:.3f}") for q in tests["p_holm"].astype(float)],
+        "verdict": tests["verdict"].to_numpy(),
+    })  # fmt: skip
 
 
 def interval_side(ci_low: float, ci_high: float, higher_is_better: bool = True) -> str:

@@ -173,6 +173,42 @@ def test_bonus_use_averages_each_runs_numbers_over_the_seeds_of_a_value():
     assert bonus_use(_bonus_episodes().iloc[:0], "threshold").columns.tolist() == list(BONUS_COLUMNS)
 
 
+def test_bonus_per_run_keeps_each_seeds_own_numbers_that_bonus_use_averages():
+    from eecl_lite.report import BONUS_COLUMNS, bonus_per_run, bonus_use
+
+    runs = bonus_per_run(_bonus_episodes(), ["threshold", "seed"])
+    assert runs.columns.tolist() == list(BONUS_COLUMNS)
+    paid = runs["90% of bonus paid by step"]
+    assert paid[(1, 0)] == 1000 and paid[(1, 1)] == 1500 and np.isnan(paid[(2, 0)])  # value 2 paid nothing
+    assert runs.loc[(1, 0), "novel fraction"] == pytest.approx(750 / 1500)
+    pd.testing.assert_frame_equal(runs.groupby("threshold").mean(), bonus_use(_bonus_episodes(), "threshold"))
+    assert bonus_per_run(_bonus_episodes().iloc[:0], "seed").columns.tolist() == list(BONUS_COLUMNS)
+
+
+def test_knob_text_writes_every_grid_value_so_it_reads_back_exactly():
+    from eecl_lite.experiments import GRIDS, STUDY_GRIDS
+    from eecl_lite.report import knob_text
+
+    values = [v for grid in (*GRIDS.values(), *STUDY_GRIDS.values()) for v in grid]
+    assert all(float(knob_text(v)) == v for v in values)
+    assert knob_text(0.999499) == "0.999499" and knob_text(2.4) == "2.4" and knob_text(1.0) == "1"
+
+
+def test_tests_text_prints_an_ablations_tests_narrow_with_a_dash_where_none_is_computable():
+    from eecl_lite.report import holm_family, tests_text
+
+    family = holm_family({"a": ([10.0, 20.0, 30.0], [5.0, 12.0, 31.0]), "b": ([10.0], [12.0])})
+    family.insert(0, "value", [0.999499, 0.991027])
+    text = tests_text(family, "reward_decay")
+    assert text.columns.tolist() == ["γ_e (b)", "pairs", "difference", "95% CI", "p", "Holm p", "verdict"]
+    assert text["γ_e (b)"].tolist() == ["0.999499", "0.991027"] and text["pairs"].tolist() == [3, 1]
+    first = family.iloc[0]
+    assert text.loc[0, "difference"] == f"{first['diff']:+.1f}" and text.loc[0, "Holm p"] == f"{first['p_holm']:.3f}"
+    assert text.loc[0, "95% CI"] == f"[{first['ci_low']:.1f}, {first['ci_high']:.1f}]"
+    assert text.loc[1, ["difference", "95% CI", "p", "Holm p"]].tolist() == ["-"] * 4
+    assert max(map(len, text.to_string(index=False).splitlines())) <= 86  # a code cell's width on the rendered page
+
+
 def test_common_steps_keeps_only_the_steps_every_seed_of_a_method_has_reached():
     from eecl_lite.report import common_steps
 
@@ -389,7 +425,7 @@ def test_a_runs_label_names_every_knob_it_sets_away_from_the_papers_value():
     assert run_label(base.replace(method="td3", threshold=2.0)) == "TD3"  # TD3 has no bonus, so no knobs
     assert run_label(base.replace(threshold=1.7)) == "TD3+EECL (paper), ε = 1.7"
     standardised = base.replace(standardize=True, threshold=2.4, reward_decay=0.999499)
-    assert run_label(standardised) == "TD3+EECL (paper) on standardised states, ε = 2.4, γ_e = 0.9995"
+    assert run_label(standardised) == "TD3+EECL (paper) on standardised states, ε = 2.4, γ_e = 0.999499"  # written exactly (knob_text)
     assert run_label(base.replace(method="eecl-authors-code", max_exploration_reward=2.25)) == "TD3+EECL (authors' code), r_max = 2.25"
 
 
