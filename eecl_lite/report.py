@@ -25,10 +25,11 @@ from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed", "holm",
            "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
-           "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use", "BONUS_COLUMNS",
-           "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table", "compare", "verdict",
-           "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source", "knob_runs", "knob_study",
-           "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "knob_text", "tests_text", "run_label", "LABELS", "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
+           "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
+           "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table",
+           "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source",
+           "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "knob_text", "tests_text", "run_label", "LABELS",
+           "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
 
 
 #: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
@@ -541,7 +542,8 @@ def tests_text(tests: pd.DataFrame, knob: str) -> pd.DataFrame:
         f"{KNOB_SYMBOLS[knob]} (b)": [knob_text(v) for v in tests["value"]],
         "pairs": tests["pairs"].to_numpy(),
         "difference": [num(d, "{:+.1f}") for d in tests["diff"].astype(float)],
-        "95% CI": [f"[{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else "-" for lo, hi in zip(tests["ci_low"].astype(float), tests["ci_high"].astype(float))],
+        "95% CI": [f"[{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else "-"
+                   for lo, hi in zip(tests["ci_low"].astype(float), tests["ci_high"].astype(float))],
         "p": [num(p, "{:.3f}") for p in tests["p"].astype(float)],
         "Holm p": [num(q, "{:.3f}") for q in tests["p_holm"].astype(float)],
         "verdict": tests["verdict"].to_numpy(),
