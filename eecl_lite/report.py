@@ -94,7 +94,7 @@ def novel_rate(episodes: pd.DataFrame, column: str, window: int = 10_000, run_id
     return rate if run_ids is None else rate.reindex(list(run_ids))
 
 
-#: The columns of ``bonus_use``, one row per knob value.
+#: The columns of ``bonus_per_run`` (one row per run) and ``bonus_use`` (one row per knob value).
 BONUS_COLUMNS = ("novel fraction", "bonus collected", "environment reward collected", "bonus below 1% by step",
                  "90% of bonus paid by step")
 
@@ -122,8 +122,9 @@ def bonus_per_run(episodes: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
     first episode's, and ``bonus_paid_by`` at nine tenths (the last two NaN where the run never
     got there)."""
     by = [by] if isinstance(by, str) else list(by)
-    if episodes.empty:
-        return pd.DataFrame(columns=list(BONUS_COLUMNS))
+    if episodes.empty:  # the same shape as a full answer, so callers need no special case
+        index = pd.MultiIndex.from_arrays([[]] * len(by), names=by) if len(by) > 1 else pd.Index([], name=by[0])
+        return pd.DataFrame(columns=list(BONUS_COLUMNS), index=index, dtype=float)
     ep = episodes.sort_values([*by, "step"])
     runs = ep.groupby(by)
     first = runs["bonus_sum"].transform("first")
@@ -140,8 +141,7 @@ def bonus_per_run(episodes: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
 def bonus_use(episodes: pd.DataFrame, knob: str) -> pd.DataFrame:
     """``bonus_per_run`` of each seed, averaged per value of ``knob``; the two steps are means
     over the seeds that got there (NaN if none did)."""
-    per_seed = bonus_per_run(episodes, [knob, "seed"])
-    return per_seed if per_seed.empty else per_seed.groupby(knob).mean()
+    return bonus_per_run(episodes, [knob, "seed"]).groupby(knob).mean()
 
 
 def common_steps(frame: pd.DataFrame, group: str = "method", unit: str = "seed") -> pd.Series:
@@ -447,8 +447,8 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     versus["p_holm"] = np.nan
     for v, r in zip(values, family):
         versus.loc[(versus[knob] == v) & (versus["metric"] == "final"), "p_holm"] = r["p_holm"]
-    lines = ["- " + verdict(r, f"{knob} = {v:g} vs TD3") for v, r in zip(values, family)]
-    lines.append("- " + verdict(family[-1], f"{knob} = {hi_v:g} vs {knob} = {lo_v:g} (the ends of the grid)"))
+    lines = ["- " + verdict(r, f"{knob} = {knob_text(v)} vs TD3") for v, r in zip(values, family)]
+    lines.append("- " + verdict(family[-1], f"{knob} = {knob_text(hi_v)} vs {knob} = {knob_text(lo_v)} (the ends of the grid)"))
     stats_cols = ["diff", "ci_low", "ci_high", "p_welch", "p_holm"]
     versus[stats_cols] = versus[stats_cols].round(3)  # rounded for display only, after the lookups above
     about = "each value against plain TD3 (difference of means, TD3+EECL minus TD3, with its 95% bootstrap interval over seeds and Welch's p)"
@@ -546,7 +546,8 @@ def tests_text(tests: pd.DataFrame, knob: str) -> pd.DataFrame:
                    for lo, hi in zip(tests["ci_low"].astype(float), tests["ci_high"].astype(float))],
         "p": [num(p, "{:.3f}") for p in tests["p"].astype(float)],
         "Holm p": [num(q, "{:.3f}") for q in tests["p_holm"].astype(float)],
-        "verdict": tests["verdict"].to_numpy(),
+        # the page's sentences below the table say why a test is missing; the table only that it is
+        "verdict": [v if np.isfinite(q) else "not yet tested" for v, q in zip(tests["verdict"], tests["p_holm"].astype(float))],
     })  # fmt: skip
 
 

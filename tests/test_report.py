@@ -181,8 +181,13 @@ def test_bonus_per_run_keeps_each_seeds_own_numbers_that_bonus_use_averages():
     paid = runs["90% of bonus paid by step"]
     assert paid[(1, 0)] == 1000 and paid[(1, 1)] == 1500 and np.isnan(paid[(2, 0)])  # value 2 paid nothing
     assert runs.loc[(1, 0), "novel fraction"] == pytest.approx(750 / 1500)
-    pd.testing.assert_frame_equal(runs.groupby("threshold").mean(), bonus_use(_bonus_episodes(), "threshold"))
-    assert bonus_per_run(_bonus_episodes().iloc[:0], "seed").columns.tolist() == list(BONUS_COLUMNS)
+    assert runs.loc[(1, 1), "bonus collected"] == pytest.approx(10.01) and runs.loc[(2, 0), "bonus collected"] == 0.0
+    one = bonus_per_run(_bonus_episodes().query("threshold == 1"), "seed")  # a single column names the runs as well
+    assert one.index.name == "seed" and one["90% of bonus paid by step"].to_dict() == {0: 1000, 1: 1500}
+    for by in ("seed", ["threshold", "seed"]):  # no episodes: the same shape, no rows, so a caller can group it
+        empty = bonus_per_run(_bonus_episodes().iloc[:0], by)
+        assert empty.columns.tolist() == list(BONUS_COLUMNS) and empty.empty and list(empty.index.names) == ([by] if by == "seed" else by)
+    assert bonus_use(_bonus_episodes().iloc[:0], "threshold").empty
 
 
 def test_knob_text_writes_every_grid_value_so_it_reads_back_exactly():
@@ -195,7 +200,7 @@ def test_knob_text_writes_every_grid_value_so_it_reads_back_exactly():
 
 
 def test_tests_text_prints_an_ablations_tests_narrow_with_a_dash_where_none_is_computable():
-    from eecl_lite.report import holm_family, tests_text
+    from eecl_lite.report import KNOB_SYMBOLS, holm_family, tests_text
 
     family = holm_family({"a": ([10.0, 20.0, 30.0], [5.0, 12.0, 31.0]), "b": ([10.0], [12.0])})
     family.insert(0, "value", [0.999499, 0.991027])
@@ -205,8 +210,11 @@ def test_tests_text_prints_an_ablations_tests_narrow_with_a_dash_where_none_is_c
     first = family.iloc[0]
     assert text.loc[0, "difference"] == f"{first['diff']:+.1f}" and text.loc[0, "Holm p"] == f"{first['p_holm']:.3f}"
     assert text.loc[0, "95% CI"] == f"[{first['ci_low']:.1f}, {first['ci_high']:.1f}]"
-    assert text.loc[1, ["difference", "95% CI", "p", "Holm p"]].tolist() == ["-"] * 4
-    assert max(map(len, text.to_string(index=False).splitlines())) <= 86  # a code cell's width on the rendered page
+    assert text.loc[1, ["difference", "95% CI", "p", "Holm p"]].tolist() == ["-"] * 4 and text.loc[1, "verdict"] == "not yet tested"
+    # the widest numbers a Lift return difference can print, on every knob's page: within a code cell's 86 characters
+    worst = family.assign(value=[0.999499, 0.991027], diff=[-234.5, 0.0], ci_low=[-345.6, 0.0], ci_high=[-123.4, 0.0])
+    for knob in KNOB_SYMBOLS:
+        assert max(map(len, tests_text(worst, knob).to_string(index=False).splitlines())) <= 86, knob
 
 
 def test_common_steps_keeps_only_the_steps_every_seed_of_a_method_has_reached():
