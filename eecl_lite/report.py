@@ -419,7 +419,9 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
         tested = int(family["p_holm"].notna().sum())
         about = (f"each value against the paper's {knob_text(paper_value)}, paired by seed: the IQM difference of the evaluation return at "
                  f"{steps:,} steps with its 95% paired bootstrap interval and a paired t-test, Holm-corrected across the plan's "
-                 f"{len(family)} ablation tests, the {len(family) - tested} not yet computable counted at p = 1")
+                 f"{len(family)} ablation tests")
+        if tested < len(family):
+            about += f", the {len(family) - tested} not yet computable counted at p = 1"
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
                                               f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs"
                                               + (f". {r.caution}" if r.caution else "")
