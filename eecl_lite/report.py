@@ -21,9 +21,11 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from eecl_lite.seed_statistics import holm, iqm, iqm_difference, min_detectable_effect, performance_profile, probability_of_improvement, seeds_needed
+from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable_effect, paired_min_detectable_effect, performance_profile,
+                                      probability_of_improvement, seeds_needed)
 
-__all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed", "holm",
+__all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
+           "paired_min_detectable_effect", "seeds_needed", "holm",
            "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
            "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
            "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table",
@@ -99,7 +101,7 @@ BONUS_COLUMNS = ("novel fraction", "bonus collected", "environment reward collec
                  "90% of bonus paid by step")
 
 
-def bonus_paid_by(episodes: pd.DataFrame, by: Sequence[str], share: float = 0.9) -> pd.Series:
+def bonus_paid_by(episodes: pd.DataFrame, by: str | Sequence[str], share: float = 0.9) -> pd.Series:
     """The step by which each run (a group of ``by``, e.g. a knob and ``seed``) had been paid
     ``share`` of the bonus its logged training episodes hold, counted at episode ends; a run
     that paid no bonus has no such step and no row. Shares are compared with a tolerance of
@@ -115,7 +117,7 @@ def bonus_paid_by(episodes: pd.DataFrame, by: Sequence[str], share: float = 0.9)
     return ep[paid >= share - 1e-12].groupby(by)["step"].min()
 
 
-def bonus_per_run(episodes: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
+def bonus_per_run(episodes: pd.DataFrame, by: str | Sequence[str]) -> pd.DataFrame:
     """What each run (a group of ``by``, e.g. a knob and ``seed``) did while training, its
     ``BONUS_COLUMNS``: the fraction of training steps whose s' was novel, the bonus and the
     environment reward collected, the first episode end whose bonus fell below 1% of the run's
@@ -422,8 +424,10 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
                  f"{len(family)} ablation tests")
         if tested < len(family):
             about += f", the {len(family) - tested} not yet computable counted at p = 1"
+        about += (f"; and each test's MDE, the smallest mean difference it detects with power 0.8 at the spread of its pairs "
+                  f"(a paired t-test at α = 0.05/{len(family)}, the level Holm's correction asks of a lone effect)")
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
-                                              f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs"
+                                              f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs, MDE {r.mde:.1f}"
                                               + (f". {r.caution}" if r.caution else "")
                                               if np.isfinite(r.p_holm)
                                               else f"not yet computable ({_pairs_reached(r.pairs)} {steps:,} steps; a test needs 2)")
@@ -535,8 +539,9 @@ def ablation_family(profile: str, store: Any = None, defined: Sequence[tuple[str
 def tests_text(tests: pd.DataFrame, knob: str) -> pd.DataFrame:
     """One knob's rows of ``ablation_family`` as an ablation page prints them, narrow enough for
     the page: the value tested (each against the paper's, which the page says), the pairs, the
-    IQM difference and its interval to one decimal, p and Holm's p to three, and the verdict;
-    "-" where a test is not yet computable."""
+    IQM difference and its interval to one decimal, p and Holm's p to three, the smallest
+    detectable difference (``holm_family``'s ``mde``) to one, and the verdict; "-" where a test is
+    not yet computable."""
     def num(x: float, fmt: str) -> str:
         return fmt.format(x) if np.isfinite(x) else "-"
 
@@ -548,6 +553,7 @@ def tests_text(tests: pd.DataFrame, knob: str) -> pd.DataFrame:
                    for lo, hi in zip(tests["ci_low"].astype(float), tests["ci_high"].astype(float))],
         "p": [num(p, "{:.3f}") for p in tests["p"].astype(float)],
         "Holm p": [num(q, "{:.3f}") for q in tests["p_holm"].astype(float)],
+        "MDE": [num(m, "{:.1f}") for m in tests["mde"].astype(float)],
         # the page's sentences below the table say why a test is missing; the table only that it is
         "verdict": [v if np.isfinite(q) else "not yet tested" for v, q in zip(tests["verdict"], tests["p_holm"].astype(float))],
     })  # fmt: skip
@@ -705,9 +711,12 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     of paired scores (seed order), the paired IQM difference b - a with its bootstrap interval,
     a paired t-test's p, Holm's adjusted p across the family, the verdict ("b higher",
     "b lower" only when the adjusted p is below ``alpha``, else "inconclusive") and, for an
-    inconclusive one, ``few_pairs_caution`` (empty unless it applies). Comparisons
-    with fewer than two pairs are listed, not tested, and count in the family at p = 1: the
-    plan's family is all of them, so an adjusted p never falls as the other tests arrive."""
+    inconclusive one, ``few_pairs_caution`` (empty unless it applies), and ``mde``: the smallest
+    mean difference the test detects with power 0.8 (``paired_min_detectable_effect``, at the
+    spread of its pairs and at ``alpha`` over the family's size, the level Holm's correction asks
+    of a lone effect). Comparisons with fewer than two pairs are listed, not tested, and count in
+    the family at p = 1: the plan's family is all of them, so an adjusted p never falls as the
+    other tests arrive."""
     rows = []
     for name, (a, b) in comparisons.items():
         a, b = _finite_pairs(a, b)
@@ -716,9 +725,10 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
             d = iqm_difference(a, b, paired=True)
             diffs = b - a
             p = 1.0 if np.all(diffs == diffs[0]) and diffs[0] == 0 else float(stats.ttest_rel(b, a).pvalue)
-            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=p if np.isfinite(p) else 1.0)
+            mde = paired_min_detectable_effect(float(diffs.std(ddof=1)), len(a), alpha / len(comparisons))
+            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=p if np.isfinite(p) else 1.0, mde=mde)
         rows.append(row)
-    table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p"])
+    table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p", "mde"])
     tested = table["p"].notna()
     table["p_holm"] = np.nan
     if tested.any():

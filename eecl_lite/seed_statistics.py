@@ -1,11 +1,12 @@
 """The plan's statistics (book/plan.md), on one number per run: seeds are the unit.
 
 IQMs with stratified or paired bootstrap intervals and the probability of improvement (as in
-rliable), performance profiles, the smallest detectable effect and the seed count it implies, and
-Holm's correction. Only numpy and scipy: the sweep applies the plan's seed rule with these too,
-so they sit below everything that trains or plots (``report`` builds the book's sentences and
-figures on them). Not named ``statistics``: run as a script from this folder, that would
-shadow the standard library's module, which seaborn imports.
+rliable), performance profiles, the smallest detectable effect (of two groups of seeds, and of
+a paired t-test on few seed pairs) and the seed count it implies, and Holm's correction. Only
+numpy and scipy: the sweep applies the plan's seed rule with these too, so they sit below
+everything that trains or plots (``report`` builds the book's sentences and figures on them).
+Not named ``statistics``: run as a script from this folder, that would shadow the standard
+library's module, which seaborn imports.
 """
 
 from __future__ import annotations
@@ -13,9 +14,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import stats
+from scipy import optimize, stats
 
-__all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "seeds_needed", "holm"]
+__all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
+           "paired_min_detectable_effect", "seeds_needed", "holm"]
 
 
 def iqm(values: Sequence[float]) -> float:
@@ -58,6 +60,33 @@ def min_detectable_effect(sd_a: float, sd_b: float, n_a: int, n_b: int, alpha: f
         raise ValueError(f"min_detectable_effect needs at least one seed per method, got n_a={n_a} and n_b={n_b}")
     z = stats.norm.ppf(1 - alpha / 2) + stats.norm.ppf(power)
     return float(z * np.sqrt(sd_a**2 / n_a + sd_b**2 / n_b))
+
+
+def paired_min_detectable_effect(sd_diff: float, pairs: int, alpha: float = 0.05, power: float = 0.8) -> float:
+    """The smallest mean paired difference a two-sided paired t-test at ``alpha`` detects with
+    ``power`` on ``pairs`` seed pairs whose differences have standard deviation ``sd_diff``.
+    Exact, from the noncentral t distribution: with the 2-3 pairs of an ablation the normal
+    approximation of ``min_detectable_effect`` would promise effects half this size or less."""
+    if pairs < 2:
+        raise ValueError(f"paired_min_detectable_effect needs at least 2 pairs, got {pairs}")
+    if not (np.isfinite(sd_diff) and sd_diff >= 0):
+        raise ValueError(f"paired_min_detectable_effect needs a finite sd_diff >= 0, got {sd_diff!r}")
+    if not (0 < alpha < 1 and 0 < power < 1):
+        raise ValueError(f"alpha and power must be in (0, 1), got alpha={alpha!r} and power={power!r}")
+    df = pairs - 1
+    t = stats.t.ppf(1 - alpha / 2, df)
+
+    def shortfall(nc: float) -> float:
+        # the test's power at noncentrality nc = delta sqrt(n) / sd, minus the target; the lower tail
+        # P(T < -t | nc) is written as P(T > t | -nc), since scipy's nct.cdf returns NaN far out in it
+        return float(stats.nct.sf(t, df, nc) + stats.nct.sf(t, df, -nc)) - power
+
+    high = 2 * t + 10.0
+    while shortfall(high) < 0:  # one degree of freedom at a Holm-corrected alpha needs a noncentrality in the hundreds
+        high *= 2
+        if high > 1e9:
+            raise ValueError(f"no noncentrality reaches power {power} with {pairs} pairs at alpha {alpha}")
+    return float(optimize.brentq(shortfall, 0.0, high, xtol=1e-10) * sd_diff / np.sqrt(pairs))
 
 
 def seeds_needed(sd: float, delta: float, alpha: float = 0.05, power: float = 0.8, minimum: int = 5) -> int:

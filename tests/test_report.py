@@ -60,6 +60,39 @@ def test_seed_count_follows_the_plan_and_never_drops_below_five():
         min_detectable_effect(1.0, 1.0, 0, 5)
 
 
+@pytest.mark.parametrize(("pairs", "alpha"), [(2, 0.05), (3, 0.05), (3, 0.05 / 6), (6, 0.01)])
+def test_the_paired_mde_is_the_difference_a_paired_t_test_detects_with_power_0_8(pairs, alpha):
+    from scipy import stats
+
+    from eecl_lite.seed_statistics import paired_min_detectable_effect
+
+    mde = paired_min_detectable_effect(2.0, pairs, alpha)
+    rng = np.random.default_rng(0)
+    diffs = rng.normal(mde, 2.0, (40_000, pairs))  # 40,000 experiments whose true mean difference is the MDE
+    rejected = stats.ttest_1samp(diffs, 0.0, axis=1).pvalue < alpha
+    assert rejected.mean() == pytest.approx(0.8, abs=0.01)  # 4 standard errors of a simulated power
+
+
+def test_the_paired_mde_scales_with_the_spread_and_meets_the_normal_approximation_with_many_pairs():
+    from eecl_lite.seed_statistics import min_detectable_effect, paired_min_detectable_effect
+
+    assert paired_min_detectable_effect(3.0, 3) == pytest.approx(3 * paired_min_detectable_effect(1.0, 3))
+    assert paired_min_detectable_effect(0.0, 3) == 0.0
+    few, many = (paired_min_detectable_effect(1.0, n) for n in (3, 5_000))
+    assert few > 2 * min_detectable_effect(1.0, 0.0, 3, 1)  # the t-test with 2 degrees of freedom needs twice the normal's
+    assert many == pytest.approx(min_detectable_effect(1.0, 0.0, 5_000, 1), rel=1e-3)
+    assert paired_min_detectable_effect(1.0, 2, 0.05 / 6) > 50  # one degree of freedom at a Holm level still has an answer
+
+
+@pytest.mark.parametrize(("sd", "pairs", "alpha", "match"), [(1.0, 1, 0.05, "at least 2 pairs, got 1"), (float("nan"), 3, 0.05, "sd_diff"),
+                                                             (-1.0, 3, 0.05, "sd_diff"), (1.0, 3, 0.0, "alpha")])
+def test_the_paired_mde_refuses_what_has_no_answer_by_name(sd, pairs, alpha, match):
+    from eecl_lite.seed_statistics import paired_min_detectable_effect
+
+    with pytest.raises(ValueError, match=match):
+        paired_min_detectable_effect(sd, pairs, alpha)
+
+
 @pytest.mark.parametrize(("sd", "delta"), [(1.0, 0.0), (1.0, -2.0), (float("nan"), 1.0), (float("inf"), 1.0)])
 def test_seed_count_refuses_a_meaningless_effect_or_spread_by_name(sd, delta):
     from eecl_lite.seed_statistics import seeds_needed
@@ -205,14 +238,15 @@ def test_tests_text_prints_an_ablations_tests_narrow_with_a_dash_where_none_is_c
     family = holm_family({"a": ([10.0, 20.0, 30.0], [5.0, 12.0, 31.0]), "b": ([10.0], [12.0])})
     family.insert(0, "value", [0.999499, 0.991027])
     text = tests_text(family, "reward_decay")
-    assert text.columns.tolist() == ["γ_e (b)", "pairs", "difference", "95% CI", "p", "Holm p", "verdict"]
+    assert text.columns.tolist() == ["γ_e (b)", "pairs", "difference", "95% CI", "p", "Holm p", "MDE", "verdict"]
     assert text["γ_e (b)"].tolist() == ["0.999499", "0.991027"] and text["pairs"].tolist() == [3, 1]
     first = family.iloc[0]
     assert text.loc[0, "difference"] == f"{first['diff']:+.1f}" and text.loc[0, "Holm p"] == f"{first['p_holm']:.3f}"
     assert text.loc[0, "95% CI"] == f"[{first['ci_low']:.1f}, {first['ci_high']:.1f}]"
-    assert text.loc[1, ["difference", "95% CI", "p", "Holm p"]].tolist() == ["-"] * 4 and text.loc[1, "verdict"] == "not yet tested"
+    assert text.loc[0, "MDE"] == f"{first['mde']:.1f}"
+    assert text.loc[1, ["difference", "95% CI", "p", "Holm p", "MDE"]].tolist() == ["-"] * 5 and text.loc[1, "verdict"] == "not yet tested"
     # the widest numbers a Lift return difference can print, on every knob's page: within a code cell's 86 characters
-    worst = family.assign(value=[0.999499, 0.991027], diff=[-234.5, 0.0], ci_low=[-345.6, 0.0], ci_high=[-123.4, 0.0])
+    worst = family.assign(value=[0.999499, 0.991027], diff=[-234.5, 0.0], ci_low=[-345.6, 0.0], ci_high=[-123.4, 0.0], mde=[1234.5, 0.0])
     for knob in KNOB_SYMBOLS:
         assert max(map(len, tests_text(worst, knob).to_string(index=False).splitlines())) <= 86, knob
 
@@ -283,6 +317,18 @@ def test_the_secondary_family_is_holm_corrected_together_and_skips_what_cannot_b
     assert (tested["p_holm"] >= tested["p"]).all()
     lower = holm_family({"x": (clear, a)})
     assert lower["verdict"].iloc[0] == "b lower" and lower["diff"].iloc[0] < 0
+
+
+def test_each_test_of_a_family_states_the_smallest_difference_it_detects_at_holms_first_level():
+    from eecl_lite.report import holm_family, paired_min_detectable_effect
+
+    a, b = np.array([10.0, 20.0, 30.0]), np.array([14.0, 21.0, 39.0])
+    table = holm_family({"x": (a, b), "y": (a, a), "lonely": ([1.0], [2.0])}).set_index("comparison")
+    assert table.loc["x", "mde"] == pytest.approx(paired_min_detectable_effect(np.std(b - a, ddof=1), 3, 0.05 / 3))
+    assert table.loc["y", "mde"] == 0.0 and np.isnan(table.loc["lonely", "mde"])  # pairs without spread; no test, no MDE
+    alone = holm_family({"x": (a, b)})  # a family of one asks the full alpha: a smaller MDE
+    assert alone["mde"].iloc[0] == pytest.approx(paired_min_detectable_effect(np.std(b - a, ddof=1), 3, 0.05))
+    assert alone["mde"].iloc[0] < table.loc["x", "mde"]
 
 
 def test_the_family_says_why_an_inconclusive_interval_clear_of_zero_is_only_the_pairs_range():
