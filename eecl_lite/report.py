@@ -424,8 +424,13 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
                  f"{len(family)} ablation tests")
         if tested < len(family):
             about += f", the {len(family) - tested} not yet computable counted at p = 1"
-        about += (f"; and each test's MDE, the smallest mean difference it detects with power 0.8 at the spread of its pairs "
-                  f"(a paired t-test at α = 0.05/{len(family)}, the level Holm's correction asks of a lone effect)")
+        about += (f"; and each test's MDE, the smallest mean difference it detects with power 0.8 at the observed spread of its "
+                  f"pairs (itself uncertain with so few), by a paired t-test at α = 0.05/{len(family)}, the level Holm's correction asks "
+                  "of a lone effect")
+        most = eecl[0].horizon if eecl and eecl[0].env == "Lift" else None  # Lift's dense reward is at most 1 per step
+        if most is not None and (tests["mde"] > most).any():
+            about += (f". An MDE above {most}, the most a {most}-step Lift episode can return, means that test could not "
+                      "detect any difference Lift's returns allow")
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
                                               f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs, MDE {r.mde:.1f}"
                                               + (f". {r.caution}" if r.caution else "")
@@ -680,7 +685,8 @@ class PrimaryComparison:
                 f"[{self.ci_low:.1f}, {self.ci_high:.1f}]); P(TD3+EECL > TD3) = {self.p_improvement:.2f} (rliable's definition: a "
                 f"TD3+EECL run against a TD3 run, over all {len(self.td3) * len(self.eecl)} pairings; on the same seed TD3+EECL "
                 f"scores higher in {int(np.sum(self.eecl > self.td3))} of {len(self.seeds)}). With the two methods' seed-to-seed "
-                f"spreads and this seed count the smallest detectable difference of means (α = 0.05, power 0.8) is {self.mde:.1f}.")
+                f"spreads and this seed count the smallest detectable difference of means (α = 0.05, power 0.8) is {self.mde:.1f} "
+                "by the normal approximation the plan's seed rule uses; a t-test on this few seeds needs a larger one.")
         if len(self.seeds) < PRIMARY_PAIRS:
             text += f" With {len(self.seeds)} seed pairs the bootstrap interval is little more than the spread of the paired differences."
         if self.budget in SAC_ANCHOR:

@@ -71,8 +71,8 @@ def paired_min_detectable_effect(sd_diff: float, pairs: int, alpha: float = 0.05
         raise ValueError(f"paired_min_detectable_effect needs at least 2 pairs, got {pairs}")
     if not (np.isfinite(sd_diff) and sd_diff >= 0):
         raise ValueError(f"paired_min_detectable_effect needs a finite sd_diff >= 0, got {sd_diff!r}")
-    if not (0 < alpha < 1 and 0 < power < 1):
-        raise ValueError(f"alpha and power must be in (0, 1), got alpha={alpha!r} and power={power!r}")
+    if not (0 < alpha < power < 1):  # at alpha >= power a test with no effect at all would already do
+        raise ValueError(f"paired_min_detectable_effect needs 0 < alpha < power < 1, got alpha={alpha!r} and power={power!r}")
     df = pairs - 1
     t = stats.t.ppf(1 - alpha / 2, df)
 
@@ -82,9 +82,9 @@ def paired_min_detectable_effect(sd_diff: float, pairs: int, alpha: float = 0.05
         return float(stats.nct.sf(t, df, nc) + stats.nct.sf(t, df, -nc)) - power
 
     high = 2 * t + 10.0
-    while shortfall(high) < 0:  # one degree of freedom at a Holm-corrected alpha needs a noncentrality in the hundreds
+    while not shortfall(high) >= 0:  # high power on one degree of freedom needs more than 2t; NaN stops below too
         high *= 2
-        if high > 1e9:
+        if high > 1e9 or np.isnan(shortfall(high)):
             raise ValueError(f"no noncentrality reaches power {power} with {pairs} pairs at alpha {alpha}")
     return float(optimize.brentq(shortfall, 0.0, high, xtol=1e-10) * sd_diff / np.sqrt(pairs))
 

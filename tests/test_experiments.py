@@ -209,3 +209,6 @@ def test_the_ablation_tests_are_one_holm_family_over_runs_that_reached_the_budge
     assert sorted(page.runs["threshold"]) == [0.1] * 3 + [1.0] * 3 + [1.7] * 2 and len(page.td3_runs) == 3
     assert len(page.tests) == 2 and "Holm-adjusted" in page.conclusion and "4 not yet computable counted at p = 1" in page.tests_about
     assert len(knob_study("threshold", "study", values=[0.1, 1.7], store=tmp_path).tests) == 1
+    # two pairs that disagree at Holm's level 0.05/6 could detect no difference a 500-step Lift episode allows; the page says so
+    assert eps17["mde"] > 500 > eps1["mde"] and "An MDE above 500" in page.tests_about and f"MDE {eps1['mde']:.1f}" in page.conclusion
+    assert "An MDE above" not in knob_study("threshold", "study", values=[0.1, 1.0], store=tmp_path).tests_about

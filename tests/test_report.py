@@ -60,17 +60,18 @@ def test_seed_count_follows_the_plan_and_never_drops_below_five():
         min_detectable_effect(1.0, 1.0, 0, 5)
 
 
-@pytest.mark.parametrize(("pairs", "alpha"), [(2, 0.05), (3, 0.05), (3, 0.05 / 6), (6, 0.01)])
-def test_the_paired_mde_is_the_difference_a_paired_t_test_detects_with_power_0_8(pairs, alpha):
+@pytest.mark.parametrize(("pairs", "alpha", "power"), [(2, 0.05, 0.8), (2, 0.05 / 6, 0.8), (3, 0.05, 0.8), (3, 0.05 / 6, 0.8),
+                                                     (6, 0.01, 0.8), (2, 1e-4, 0.99)])
+def test_the_paired_mde_is_the_difference_a_paired_t_test_detects_with_the_power_asked(pairs, alpha, power):
     from scipy import stats
 
     from eecl_lite.seed_statistics import paired_min_detectable_effect
 
-    mde = paired_min_detectable_effect(2.0, pairs, alpha)
+    mde = paired_min_detectable_effect(2.0, pairs, alpha, power)
     rng = np.random.default_rng(0)
     diffs = rng.normal(mde, 2.0, (40_000, pairs))  # 40,000 experiments whose true mean difference is the MDE
     rejected = stats.ttest_1samp(diffs, 0.0, axis=1).pvalue < alpha
-    assert rejected.mean() == pytest.approx(0.8, abs=0.01)  # 4 standard errors of a simulated power
+    assert rejected.mean() == pytest.approx(power, abs=0.01)  # 5 standard errors of a simulated power of 0.8
 
 
 def test_the_paired_mde_scales_with_the_spread_and_meets_the_normal_approximation_with_many_pairs():
@@ -81,16 +82,16 @@ def test_the_paired_mde_scales_with_the_spread_and_meets_the_normal_approximatio
     few, many = (paired_min_detectable_effect(1.0, n) for n in (3, 5_000))
     assert few > 2 * min_detectable_effect(1.0, 0.0, 3, 1)  # the t-test with 2 degrees of freedom needs twice the normal's
     assert many == pytest.approx(min_detectable_effect(1.0, 0.0, 5_000, 1), rel=1e-3)
-    assert paired_min_detectable_effect(1.0, 2, 0.05 / 6) > 50  # one degree of freedom at a Holm level still has an answer
 
 
-@pytest.mark.parametrize(("sd", "pairs", "alpha", "match"), [(1.0, 1, 0.05, "at least 2 pairs, got 1"), (float("nan"), 3, 0.05, "sd_diff"),
-                                                             (-1.0, 3, 0.05, "sd_diff"), (1.0, 3, 0.0, "alpha")])
-def test_the_paired_mde_refuses_what_has_no_answer_by_name(sd, pairs, alpha, match):
+@pytest.mark.parametrize(("sd", "pairs", "alpha", "power", "match"), [
+    (1.0, 1, 0.05, 0.8, "at least 2 pairs, got 1"), (float("nan"), 3, 0.05, 0.8, "sd_diff"), (-1.0, 3, 0.05, 0.8, "sd_diff"),
+    (1.0, 3, 0.0, 0.8, "alpha < power"), (1.0, 3, 0.8, 0.8, "alpha < power"), (1.0, 3, 0.05, 1.0, "alpha < power")])
+def test_the_paired_mde_refuses_what_has_no_answer_by_name(sd, pairs, alpha, power, match):
     from eecl_lite.seed_statistics import paired_min_detectable_effect
 
     with pytest.raises(ValueError, match=match):
-        paired_min_detectable_effect(sd, pairs, alpha)
+        paired_min_detectable_effect(sd, pairs, alpha, power)
 
 
 @pytest.mark.parametrize(("sd", "delta"), [(1.0, 0.0), (1.0, -2.0), (float("nan"), 1.0), (float("inf"), 1.0)])
@@ -245,8 +246,9 @@ def test_tests_text_prints_an_ablations_tests_narrow_with_a_dash_where_none_is_c
     assert text.loc[0, "95% CI"] == f"[{first['ci_low']:.1f}, {first['ci_high']:.1f}]"
     assert text.loc[0, "MDE"] == f"{first['mde']:.1f}"
     assert text.loc[1, ["difference", "95% CI", "p", "Holm p", "MDE"]].tolist() == ["-"] * 5 and text.loc[1, "verdict"] == "not yet tested"
-    # the widest numbers a Lift return difference can print, on every knob's page: within a code cell's 86 characters
-    worst = family.assign(value=[0.999499, 0.991027], diff=[-234.5, 0.0], ci_low=[-345.6, 0.0], ci_high=[-123.4, 0.0], mde=[1234.5, 0.0])
+    # the widest numbers a Lift return difference can print (an MDE of 2 pairs at 0.05/6: 69 × a spread of at most 707), on every
+    # knob's page: within a code cell's 86 characters
+    worst = family.assign(value=[0.999499, 0.991027], diff=[-234.5, 0.0], ci_low=[-345.6, 0.0], ci_high=[-123.4, 0.0], mde=[48953.1, 0.0])
     for knob in KNOB_SYMBOLS:
         assert max(map(len, tests_text(worst, knob).to_string(index=False).splitlines())) <= 86, knob
 
