@@ -32,7 +32,7 @@ help:
 	@echo "make reproduce  train what data/runs lacks of PROFILE (default quick), then re-run every chapter (FRESH=1: into an empty store)"
 	@echo "make sweep      train every run of PROFILE (default quick), resumable; e.g. make sweep PROFILE=study (RESTART=1: retrain runs whose checkpoints are gone)"
 	@echo "make status     every run of PROFILE: done / running (step, steps/s, time left) / paused / failed"
-	@echo "make pause      stop every run of PROFILE at its next checkpoint (make sweep resumes)"
+	@echo "make pause      stop every run of PROFILE at its next checkpoint and pack it into <run>/resume.pt (commit it; make sweep resumes, on any machine of the CPU type)"
 	@echo "make bench      the performance benchmarks (benchmarks/*.py), CSVs into benchmarks/results"
 	@echo "make parity     our TD3 against Stable-Baselines3's on Pendulum-v1 and Lift"
 	@echo "make screenshots  headless-Chromium screenshots of the built pages into _build/screenshots"

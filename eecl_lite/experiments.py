@@ -602,7 +602,7 @@ def main(argv: list[str] | None = None) -> int:
 
     store = args.store or STORES[args.profile]
     if args.pause:  # at once: it reads no logs
-        return pause(store)
+        return pause(store, args.checkpoint_dir)
     runs = all_runs(args.profile)
     if args.profile.startswith("study"):  # the runs the plan defines now, given the gates the store decides
         runs = list({c.run_id(): c for _, c in current_study_runs(args.profile, store)}.values())

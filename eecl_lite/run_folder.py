@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 __all__ = [
-    "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "FAILED", "LOCK", "LOG_FILES",
+    "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "RESUME", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
     "commit", "provenance", "cpu_type", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
 ]  # fmt: skip
@@ -45,6 +45,8 @@ STATES, RESULT, FAILED, LOCK = "states.npy", "result.json", "failed.json", ".loc
 #: An unfinished run's cost so far (step, wall seconds, phase timers, sittings), rewritten at each
 #: checkpoint so the committed logs carry it; result.json replaces it when the run finishes.
 PROGRESS = "progress.json"
+#: An unfinished run's portable checkpoint (``eecl_lite.portable``): committed, unlike the full ones.
+RESUME = "resume.pt"
 #: A file in a store that asks every run training into it to stop at its next checkpoint.
 PAUSE_FILE = ".pause"
 #: The logs a finished run's result.json records the hashes of (those that exist).
@@ -249,7 +251,7 @@ def set_aside(run_dir: Path) -> Path:
         k += 1
         aside = run_dir / f"{BEFORE_RESTART}-{k}"
     aside.mkdir()
-    for name in (CONFIG, PROGRESS, *LOG_FILES):
+    for name in (CONFIG, PROGRESS, RESUME, *LOG_FILES):
         if (run_dir / name).exists():
             (run_dir / name).replace(aside / name)
     return aside

@@ -25,7 +25,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from eecl_lite import checkpoints
+from eecl_lite import checkpoints, portable
 from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 from eecl_lite.store import ensure, is_done, is_failed, is_locked, progress, run_dir
@@ -38,11 +38,13 @@ EXIT_ORPHANS = 2
 
 def orphaned_at(config: RunConfig, store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> int:
     """The step an unfinished run's logs reach when no checkpoint here continues them; 0 for a run
-    that is not orphaned: it has a checkpoint (or an old in-folder one that ``train`` adopts), a
+    that is not orphaned: it has a checkpoint (or an old in-folder one that ``train`` adopts, or a
+    portable one it rebuilds from), a
     process is training it, it finished or failed, or restarting it loses nothing
     (``run_folder.orphan_step``)."""
     folder = run_dir(config, store)
-    if checkpoints.exists(checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)) or (folder / "checkpoint.pt").exists():
+    if checkpoints.exists(checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)) or (folder / "checkpoint.pt").exists() \
+            or portable.exists(folder):  # a portable checkpoint rebuilds a full one
         return 0
     if is_locked(config, store) or is_done(config, store) or is_failed(config, store):  # done last: a finishing run drops its checkpoints first
         return 0
@@ -124,14 +126,17 @@ def is_paused(store: str | os.PathLike[str]) -> bool:
     return (Path(store) / rf.PAUSE_FILE).exists()
 
 
-def pause(store: str | os.PathLike[str]) -> int:
-    """Create the pause file; wait until no run in ``store`` is training, then return 0."""
+def pause(store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> int:
+    """Create the pause file; wait until no run in ``store`` is training, pack each paused run's
+    checkpoint into its run folder (``portable``: another machine can resume it), then return 0."""
     Path(store).mkdir(parents=True, exist_ok=True)
     (Path(store) / rf.PAUSE_FILE).touch()
     print("pause requested: each run stops at its next episode end with a checkpoint", flush=True)
     while any(rf.is_locked(d) for d in Path(store).iterdir() if d.is_dir()):
         time.sleep(1.0)
     print("paused: no run is training", flush=True)
+    for run_id, step, size in portable.pack_store(store, checkpoint_root):
+        print(f"{run_id}: portable checkpoint at step {step:,} ({size / 2**20:.1f} MB); commit it with the logs", flush=True)
     return 0
 
 

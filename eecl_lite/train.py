@@ -33,7 +33,7 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
-from eecl_lite import checkpoints
+from eecl_lite import checkpoints, portable
 from eecl_lite import run_folder as rf
 from eecl_lite.bonus import AUTHORS_SECOND_MODULE, bonus_modules, probe_modules
 from eecl_lite.config import ConfigError, RunConfig
@@ -196,6 +196,8 @@ class _Run:
         self.timers = dict.fromkeys(TIMERS, 0.0)
         self.last_checkpoint = 0
         checkpoints.adopt_legacy(run_dir, ckpt_dir)
+        if not checkpoints.exists(ckpt_dir) and portable.exists(run_dir):
+            self._unpack(restart)
         state, path, notes = checkpoints.load_latest(ckpt_dir)
         for note in notes:
             print(f"eecl_lite: {note}", file=sys.stderr)
@@ -361,6 +363,31 @@ class _Run:
         rf.write_json(self.run_dir / rf.PROGRESS, {"step": self.t, "wall_s": self.wall, "time_s": self.timers, "sittings": self.sittings})
         self.last_checkpoint = self.t
 
+    def _unpack(self, restart: bool) -> None:
+        """Turn the run folder's portable checkpoint into a full one in the checkpoint directory
+        (``eecl_lite.portable``): another machine paused this run, and its cache is gone."""
+        try:
+            record = portable.read(self.run_dir)
+            if record["meta"]["run_id"] != self.config.run_id():
+                raise ValueError(f"{self.run_dir / portable.RECORD} belongs to run {record['meta']['run_id']}, not {self.config.run_id()}")
+            t = int(record["t"])
+            print(f"eecl_lite: rebuilding {self.run_dir.name}'s checkpoint at step {t:,} from {portable.RECORD} "
+                  "(stepping the environment through its episodes again)", file=sys.stderr)  # fmt: skip
+            state = portable.rebuild(record, self.env, self.buffer, self.novelty, self.probes, self.config.method, self.config.seed)
+        except (ValueError, portable.RebuildMismatch) as err:
+            if not restart:
+                raise NoCheckpoint(f"run {self.run_dir.name} cannot resume from its portable checkpoint: {err}. "
+                                   "Rerun with --restart to train it from step 0 (its logs are moved to before-restart/)") from err  # fmt: skip
+            aside = rf.set_aside(self.run_dir)  # the record goes with the logs it belongs to
+            print(f"eecl_lite: {err}; restarting {self.run_dir.name} from step 0, its earlier logs and {portable.RECORD} are in {aside}",
+                  file=sys.stderr)  # fmt: skip
+            return
+        finally:  # a failed rebuild leaves half-filled modules; fresh ones for whatever comes next
+            self.buffer = ReplayBuffer(self.buffer.state.shape[1], self.buffer.action.shape[1], self.buffer.capacity)
+            self.novelty = bonus_modules(self.config, self.buffer.state.shape[1])
+            self.probes = probe_modules(self.config, self.buffer.state.shape[1])
+        checkpoints.save(state, self.ckpt_dir, t)
+
     def _load(self, state: dict[str, Any], path: Path | None) -> None:
         self.meta = state.get("meta") or json.loads((self.run_dir / rf.CONFIG).read_text())
         started = self.meta["provenance"]["torch_threads"]
@@ -404,6 +431,7 @@ class _Run:
             "algorithm_version": self.meta.get("algorithm_version", 1), "sittings": self.sittings,
         })  # fmt: skip
         checkpoints.discard(self.ckpt_dir)
+        (self.run_dir / portable.RECORD).unlink(missing_ok=True)  # the finished run needs no resuming
 
 
 # -- helpers ---------------------------------------------------------------------------

@@ -1,0 +1,108 @@
+"""A real run's portable checkpoint: how small it is, how long rebuilding takes, and whether the
+rebuilt checkpoint is the original one.
+
+Takes the newest full checkpoint of one unfinished run of a store (read-only: a sweep may be
+training it), packs it, then rebuilds it as a machine without the cache would: a fresh
+environment, fresh modules, the record's actions (``eecl_lite.portable``). Checks that the rebuilt
+checkpoint equals the original in every array and number, and writes the sizes and times to
+benchmarks/results/portable_checkpoint.json. Timings taken beside a running sweep are upper
+bounds; the JSON says what else was running.
+
+    python benchmarks/portable_checkpoint.py --store data/runs --run Lift-eecl-s3-b8bcb2e3b9
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+from eecl_lite import checkpoints, portable  # noqa: E402
+from eecl_lite import run_folder as rf  # noqa: E402
+from eecl_lite.config import RunConfig  # noqa: E402
+from eecl_lite.envs import make_env  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def same(a: object, b: object, where: str = "checkpoint") -> list[str]:
+    """Where ``a`` and ``b`` differ (arrays by dtype, shape and bytes; tensors likewise)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return [f"{where}: keys {sorted(set(a) ^ set(b))}"]
+        return [d for k in a for d in same(a[k], b[k], f"{where}.{k}")]
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            return [f"{where}: lengths {len(a)} and {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in same(x, y, f"{where}[{i}]")]
+    if isinstance(a, torch.Tensor):
+        a, b = a.numpy(), b.numpy() if isinstance(b, torch.Tensor) else b
+    if isinstance(a, np.ndarray):
+        ok = isinstance(b, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        return [] if ok else [f"{where}: arrays differ"]
+    if isinstance(a, float) and isinstance(b, float) and np.isnan(a) and np.isnan(b):
+        return []
+    return [] if a == b else [f"{where}: {a!r} != {b!r}"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--store", default="data/runs")
+    parser.add_argument("--run", required=True, help="run id of an unfinished run with a checkpoint here")
+    parser.add_argument("--checkpoint-dir", default=None)
+    parser.add_argument("--beside", default="nothing", help="what else ran on the machine, for the record")
+    args = parser.parse_args()
+    from eecl_lite.train import _Run  # the run's own construction: modules, buffer, the unpack path
+
+    source = checkpoints.checkpoint_dir(args.store, args.run, args.checkpoint_dir)
+    full_path = checkpoints._files(source)[0]
+    full_bytes = full_path.stat().st_size
+    original = torch.load(full_path, weights_only=False, map_location="cpu")
+    config = RunConfig.from_dict(original["meta"]["config"])
+    with tempfile.TemporaryDirectory() as tmp:
+        run_dir = Path(tmp) / "store" / args.run
+        run_dir.mkdir(parents=True)
+        shutil.copy(Path(args.store) / args.run / rf.CONFIG, run_dir / rf.CONFIG)
+        t0 = time.perf_counter()
+        portable.write(run_dir, portable.pack(original))
+        pack_s = time.perf_counter() - t0
+        record_bytes = (run_dir / portable.RECORD).stat().st_size
+        env_kwargs = dict(horizon=config.horizon, reward_shaping=config.reward_shaping, control_freq=config.control_freq,
+                          controller=config.controller, seed=config.seed, observation_set=config.observation_set,
+                          env_backend=config.env_backend)  # fmt: skip
+        env, eval_env = make_env(config.env, **env_kwargs), make_env(config.env, **env_kwargs)
+        ckpt_dir = Path(tmp) / "checkpoints"
+        with threadpool_limits(limits=1, user_api="blas"):
+            torch.set_num_threads(config.torch_threads)
+            t0 = time.perf_counter()
+            _Run(config, run_dir, ckpt_dir, env, eval_env)
+            rebuild_s = time.perf_counter() - t0
+        rebuilt = torch.load(checkpoints._files(ckpt_dir)[0], weights_only=False, map_location="cpu")
+        differences = same(original, rebuilt)
+    step = int(original["t"])
+    summary = {
+        "run_id": args.run, "step": step, "full_checkpoint_MB": full_bytes / 2**20, "portable_MB": record_bytes / 2**20,
+        "size_ratio": full_bytes / record_bytes, "pack_s": pack_s, "rebuild_s": rebuild_s,
+        "rebuild_steps_per_s": step / rebuild_s, "identical": not differences, "differences": differences[:20],
+        "cpu_type": rf.cpu_type(), "beside": args.beside, "measured": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }  # fmt: skip
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "portable_checkpoint.json").write_text(json.dumps(summary, indent=1) + "\n")
+    print(json.dumps(summary, indent=1))
+    if differences:
+        raise SystemExit(f"the rebuilt checkpoint differs from the original: {differences[:5]}")
+
+
+if __name__ == "__main__":
+    main()
