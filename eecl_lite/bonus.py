@@ -21,7 +21,12 @@ from eecl_lite.config import RunConfig
 from eecl_lite.eecl import EECL
 from eecl_lite.standardize import Standardizer
 
-__all__ = ["Bonus", "DecayOnly", "OnStandardized", "BONUS_METHODS", "method", "bonus_modules", "probe_modules", "bonus_schedules", "bonus_ceiling", "AUTHORS_SECOND_MODULE"]
+__all__ = ["Bonus", "DecayOnly", "OnStandardized", "BONUS_METHODS", "method", "bonus_modules", "probe_modules", "bonus_schedules", "bonus_ceiling", "AUTHORS_SECOND_MODULE",
+           "SCORES_STATE_BEFORE_STEP"]
+
+#: Methods whose bonus scores the state s before ``env.step`` (the authors' code); every other
+#: method with bonus modules scores s' after it, as the paper's Algorithm 1 does.
+SCORES_STATE_BEFORE_STEP = frozenset({"eecl-authors-code"})
 
 #: The second EECL module that the authors' ``main.py`` builds (r_max, decay).
 AUTHORS_SECOND_MODULE = {"max_exploration_reward": 0.5, "reward_decay": 0.999}

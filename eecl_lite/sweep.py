@@ -128,16 +128,20 @@ def is_paused(store: str | os.PathLike[str]) -> bool:
 
 def pause(store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None) -> int:
     """Create the pause file; wait until no run in ``store`` is training, pack each paused run's
-    checkpoint into its run folder (``portable``: another machine can resume it), then return 0."""
+    checkpoint into its run folder (``portable``: another machine can resume it). Returns 0, or 1
+    when some run could not be packed (each is named)."""
     Path(store).mkdir(parents=True, exist_ok=True)
     (Path(store) / rf.PAUSE_FILE).touch()
     print("pause requested: each run stops at its next episode end with a checkpoint", flush=True)
     while any(rf.is_locked(d) for d in Path(store).iterdir() if d.is_dir()):
         time.sleep(1.0)
     print("paused: no run is training", flush=True)
-    for run_id, step, size in portable.pack_store(store, checkpoint_root):
+    written, problems = portable.pack_store(store, checkpoint_root)
+    for run_id, step, size in written:
         print(f"{run_id}: portable checkpoint at step {step:,} ({size / 2**20:.1f} MB); commit it with the logs", flush=True)
-    return 0
+    for problem in problems:
+        print(f"not packed (it resumes on this machine only): {problem}", flush=True)
+    return 1 if problems else 0
 
 
 def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None,

@@ -35,7 +35,7 @@ from threadpoolctl import threadpool_limits
 
 from eecl_lite import checkpoints, portable
 from eecl_lite import run_folder as rf
-from eecl_lite.bonus import AUTHORS_SECOND_MODULE, bonus_modules, probe_modules
+from eecl_lite.bonus import AUTHORS_SECOND_MODULE, SCORES_STATE_BEFORE_STEP, bonus_modules, probe_modules
 from eecl_lite.config import ConfigError, RunConfig
 from eecl_lite.envs import episode_seed, make_env
 from eecl_lite.replay_buffer import ReplayBuffer
@@ -196,9 +196,11 @@ class _Run:
         self.timers = dict.fromkeys(TIMERS, 0.0)
         self.last_checkpoint = 0
         checkpoints.adopt_legacy(run_dir, ckpt_dir)
-        if not checkpoints.exists(ckpt_dir) and portable.exists(run_dir):
-            self._unpack(restart)
         state, path, notes = checkpoints.load_latest(ckpt_dir)
+        self.rebuilt: dict[str, Any] = {}  # set when this sitting began by rebuilding a portable checkpoint
+        if portable.exists(run_dir) and self._unpack(restart, None if state is None else int(state["t"])):
+            state, path, more = checkpoints.load_latest(ckpt_dir)
+            notes += more
         for note in notes:
             print(f"eecl_lite: {note}", file=sys.stderr)
         self.sittings: list[dict[str, Any]] = []  # one entry per process that trained this run
@@ -214,7 +216,7 @@ class _Run:
         prov = rf.provenance()
         self.sittings.append({"from_step": self.t, "started": prov["started"], "git_commit": prov["git_commit"],
                               "git_dirty": prov["git_dirty"], "env_backend": config.env_backend, "machine": prov["machine"],
-                              "cpu_type": prov["cpu_type"]})  # fmt: skip
+                              "cpu_type": prov["cpu_type"], **self.rebuilt})  # fmt: skip
 
     # -- the loop: Algorithm 1 -------------------------------------------------------------
     def loop(self, progress: bool, stop_at: int | None, pause_file: Path) -> None:
@@ -224,6 +226,7 @@ class _Run:
         sitting = (clock(), self.t)
         bar = _progress_bar(cfg, self.t, progress)
         sample_every = cfg.state_sample_every
+        scores_s = cfg.method in SCORES_STATE_BEFORE_STEP
         if self.t == 0:
             self._evaluate()
         while self.t < cfg.total_steps:
@@ -242,12 +245,12 @@ class _Run:
                     action = agent.explore(obs, self.rng)
                     _check_finite(action, "action", self.t)
                 t1 = clock()
-                r_e = self._bonus(obs) if cfg.method == "eecl-authors-code" else 0.0  # bonus of s
+                r_e = self._bonus(obs) if scores_s else 0.0  # bonus of s
                 t2 = clock()
                 next_obs, reward, terminated, truncated, info = env.step(action)
                 t3 = clock()
                 _check_finite(next_obs, "observation", self.t + 1)
-                if cfg.method in ("eecl", "decay-only"):
+                if self.novelty and not scores_s:
                     r_e = self._bonus(next_obs)  # bonus of s' (decay-only: of step t)
                 for probe in self.probes.values():
                     probe.bonus(next_obs)
@@ -363,30 +366,42 @@ class _Run:
         rf.write_json(self.run_dir / rf.PROGRESS, {"step": self.t, "wall_s": self.wall, "time_s": self.timers, "sittings": self.sittings})
         self.last_checkpoint = self.t
 
-    def _unpack(self, restart: bool) -> None:
+    def _unpack(self, restart: bool, local_step: int | None) -> bool:
         """Turn the run folder's portable checkpoint into a full one in the checkpoint directory
-        (``eecl_lite.portable``): another machine paused this run, and its cache is gone."""
+        (``eecl_lite.portable``) when no checkpoint here is as far on (``local_step``); True when
+        it did. Another machine paused this run, and its cache is gone."""
+        record_path = self.run_dir / portable.RECORD
         try:
             record = portable.read(self.run_dir)
-            if record["meta"]["run_id"] != self.config.run_id():
-                raise ValueError(f"{self.run_dir / portable.RECORD} belongs to run {record['meta']['run_id']}, not {self.config.run_id()}")
             t = int(record["t"])
+            if local_step is not None and local_step >= t:
+                return False  # the checkpoint here continues the run as far or further
+            portable.check_here(record, self.config)
             print(f"eecl_lite: rebuilding {self.run_dir.name}'s checkpoint at step {t:,} from {portable.RECORD} "
                   "(stepping the environment through its episodes again)", file=sys.stderr)  # fmt: skip
-            state = portable.rebuild(record, self.env, self.buffer, self.novelty, self.probes, self.config.method, self.config.seed)
+            began = time.perf_counter()
+            state = portable.rebuild(record, self.env, self.buffer, self.novelty, self.probes, self.config)
         except (ValueError, portable.RebuildMismatch) as err:
             if not restart:
-                raise NoCheckpoint(f"run {self.run_dir.name} cannot resume from its portable checkpoint: {err}. "
+                resume = f"; delete it to resume from the checkpoint here at step {local_step:,}" if local_step is not None else ""
+                raise NoCheckpoint(f"run {self.run_dir.name} cannot resume from its portable checkpoint {record_path}: {err}{resume}. "
                                    "Rerun with --restart to train it from step 0 (its logs are moved to before-restart/)") from err  # fmt: skip
-            aside = rf.set_aside(self.run_dir)  # the record goes with the logs it belongs to
-            print(f"eecl_lite: {err}; restarting {self.run_dir.name} from step 0, its earlier logs and {portable.RECORD} are in {aside}",
-                  file=sys.stderr)  # fmt: skip
-            return
-        finally:  # a failed rebuild leaves half-filled modules; fresh ones for whatever comes next
-            self.buffer = ReplayBuffer(self.buffer.state.shape[1], self.buffer.action.shape[1], self.buffer.capacity)
-            self.novelty = bonus_modules(self.config, self.buffer.state.shape[1])
-            self.probes = probe_modules(self.config, self.buffer.state.shape[1])
+            if local_step is not None:  # git still has the record; the checkpoint here carries on
+                record_path.unlink()
+                print(f"eecl_lite: {record_path}: {err}; removed, resuming from the checkpoint here at step {local_step:,}", file=sys.stderr)
+            else:
+                aside = rf.set_aside(self.run_dir)  # the record goes with the logs it belongs to
+                print(f"eecl_lite: {record_path}: {err}; restarting {self.run_dir.name} from step 0, its earlier logs and "
+                      f"{portable.RECORD} are in {aside}", file=sys.stderr)  # fmt: skip
+            return False
+        finally:  # a rebuild that began leaves filled modules; fresh ones for whatever comes next
+            dims = self.buffer.state.shape[1], self.buffer.action.shape[1]
+            self.buffer = ReplayBuffer(*dims, self.buffer.capacity)
+            self.novelty = bonus_modules(self.config, dims[0])
+            self.probes = probe_modules(self.config, dims[0])
         checkpoints.save(state, self.ckpt_dir, t)
+        self.rebuilt = {"rebuilt_from_portable_at": t, "rebuild_s": round(time.perf_counter() - began, 1)}
+        return True
 
     def _load(self, state: dict[str, Any], path: Path | None) -> None:
         self.meta = state.get("meta") or json.loads((self.run_dir / rf.CONFIG).read_text())

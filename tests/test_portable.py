@@ -1,12 +1,17 @@
-"""Portable checkpoints: a paused run moves to a machine without its cache and continues bit for bit."""
+"""Portable checkpoints: a paused run moves to a machine without its cache and continues bit for bit,
+and a record that cannot continue it bit for bit is refused before anything is written."""
 
+import io
+import lzma
 import shutil
 
+import gymnasium as gym
 import numpy as np
 import pytest
+import torch
 
-from eecl_lite import RunConfig
-from eecl_lite import portable
+from eecl_lite import RunConfig, portable
+from eecl_lite import train as train_module
 from eecl_lite.checkpoints import checkpoint_dir
 from eecl_lite.sweep import orphaned_at, pause
 from eecl_lite.train import NoCheckpoint, train
@@ -29,86 +34,173 @@ def move_to_a_new_machine(store, config):
     shutil.rmtree(checkpoint_dir(store, config.run_id()))
 
 
+def paused_and_moved(store, config, step=600):
+    folder = train(config, store, stop_at=step)
+    assert [s for _, s, _ in portable.pack_store(store)[0]] == [step]
+    move_to_a_new_machine(store, config)
+    return folder
+
+
+@pytest.fixture
+def reference(tmp_path):
+    return logs(train(pendulum(), tmp_path / "reference"))
+
+
 @pytest.mark.parametrize(
     "config",
     [pendulum("td3"), pendulum("eecl", probe_thresholds=(0.1, 0.5)), pendulum("eecl-authors-code"), pendulum("decay-only")],
     ids=["td3", "eecl-with-probes", "eecl-authors-code", "decay-only"],
-)  # fmt: skip
+)
 def test_a_paused_run_resumes_from_its_portable_checkpoint_to_the_uninterrupted_logs(tmp_path, config):
     reference = logs(train(config, tmp_path / "reference"))
     store = tmp_path / "store"
-    folder = train(config, store, stop_at=600)
-    [(run_id, step, _)] = portable.pack_store(store)
-    assert (run_id, step) == (config.run_id(), 600)
-    move_to_a_new_machine(store, config)
+    folder = paused_and_moved(store, config)
     assert orphaned_at(config, store) == 0  # the sweep resumes it, no --restart needed
     assert logs(train(config, store)) == reference
     assert (folder / "result.json").exists() and not portable.exists(folder)  # a finished run drops its record
 
 
-def test_the_record_holds_actions_not_the_buffer(tmp_path):
+def test_the_record_holds_actions_not_the_buffer_and_the_sitting_says_it_was_rebuilt(tmp_path, reference):
     config = pendulum()
-    train(config, tmp_path, stop_at=600)
-    portable.pack_store(tmp_path)
-    record = portable.read(tmp_path / config.run_id())
+    folder = paused_and_moved(tmp_path, config)
+    record = portable.read(folder)
     assert not {"buffer", "novelty", "probes"} & set(record)
     assert record["portable"]["actions"].shape == (600, 1) and sum(record["portable"]["lengths"]) == 600
+    train(config, tmp_path, stop_at=800)
+    assert train_module.json.loads((folder / "progress.json").read_text())["sittings"][-1]["rebuilt_from_portable_at"] == 600
 
 
-def test_pause_packs_every_paused_run_and_keeps_a_record_already_at_that_step(tmp_path, capsys):
-    config = pendulum()
-    folder = train(config, tmp_path, stop_at=400)
+def test_pause_packs_every_paused_run_once(tmp_path, capsys):
+    a, b = pendulum(seed=0), pendulum(seed=1)
+    train(a, tmp_path, stop_at=400)
+    train(b, tmp_path, stop_at=600)
     assert pause(tmp_path) == 0
-    assert "portable checkpoint at step 400" in capsys.readouterr().out
-    stamp = (folder / portable.RECORD).read_bytes()
-    pause(tmp_path)
-    assert (folder / portable.RECORD).read_bytes() == stamp  # no new bytes to commit
+    out = capsys.readouterr().out
+    assert f"{a.run_id()}: portable checkpoint at step 400" in out and f"{b.run_id()}: portable checkpoint at step 600" in out
+    assert portable.pack_store(tmp_path) == ([], [])  # already at those steps: nothing new to commit
 
 
-def test_a_record_whose_replay_differs_is_refused_and_writes_no_checkpoint(tmp_path):
+def test_an_episode_the_environment_replays_differently_is_refused_and_nothing_is_written(tmp_path, monkeypatch):
+    """Another machine's rounding: one reward a ulp off, with the actions unchanged."""
+
+    class OneRewardOff(gym.Wrapper):
+        def __init__(self, env):
+            super().__init__(env)
+            self.steps = 0
+
+        def step(self, action):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            self.steps += 1
+            return obs, reward + 1e-6 if self.steps == 300 else reward, terminated, truncated, info
+
     config = pendulum()
-    folder = train(config, tmp_path, stop_at=600)
-    portable.pack_store(tmp_path)
-    move_to_a_new_machine(tmp_path, config)
-    record = portable.read(folder)
-    record["portable"]["actions"][300, 0] = np.nextafter(record["portable"]["actions"][300, 0], np.float32(3))  # one ulp
-    portable.write(folder, record)
+    folder = paused_and_moved(tmp_path, config)
     before = logs(folder)
-    with pytest.raises(NoCheckpoint, match="did not reproduce the run's buffer and memories.*--restart"):
+    make_env = train_module.make_env
+    monkeypatch.setattr(train_module, "make_env", lambda *a, **k: OneRewardOff(make_env(*a, **k)))
+    with pytest.raises(NoCheckpoint, match=r"episode 1 \(steps 200 to 400\) replayed differently from its log: env_return .*--restart"):
         train(config, tmp_path)
-    assert not checkpoint_files(tmp_path, config.run_id()) and logs(folder) == before
+    assert not checkpoint_files(tmp_path, config.run_id()) and logs(folder) == before and portable.exists(folder)
 
 
-def test_an_unusable_record_with_restart_trains_from_zero_and_keeps_it_aside(tmp_path):
+def test_a_buffer_the_episodes_do_not_reveal_is_caught_by_the_digest(tmp_path, monkeypatch):
+    """One observation a float32 ulp off: the same rewards and novelty counts, another buffer."""
+
+    class OneObservationOff(gym.ObservationWrapper):
+        def __init__(self, env):
+            super().__init__(env)
+            self.steps = 0
+
+        def observation(self, obs):
+            self.steps += 1
+            return np.nextafter(obs, np.float32(np.inf)).astype(obs.dtype) if self.steps == 300 else obs
+
+    config = pendulum("td3")
+    paused_and_moved(tmp_path, config)
+    make_env = train_module.make_env
+    monkeypatch.setattr(train_module, "make_env", lambda *a, **k: OneObservationOff(make_env(*a, **k)))
+    with pytest.raises(NoCheckpoint, match="matched every episode's log but not the packed buffer"):
+        train(config, tmp_path)
+    assert not checkpoint_files(tmp_path, config.run_id())
+
+
+def test_another_machine_is_refused_before_any_step(tmp_path, monkeypatch):
     config = pendulum()
-    reference = logs(train(config, tmp_path / "reference"))
-    folder = train(config, tmp_path / "store", stop_at=600)
-    portable.pack_store(tmp_path / "store")
-    move_to_a_new_machine(tmp_path / "store", config)
+    paused_and_moved(tmp_path, config)
+    monkeypatch.setattr(portable, "_machine", lambda: {"cpu_type": "x86_64, Other CPU", "cpu_capability": "AVX512", "versions": {}})
+    monkeypatch.setattr(portable, "rebuild", lambda *a, **k: pytest.fail("stepped before checking the machine"))
+    with pytest.raises(NoCheckpoint, match="cpu_type 'x86_64, AMD EPYC'|cpu_type '.*' there, 'x86_64, Other CPU' here"):
+        train(config, tmp_path)
+
+
+def test_restart_after_a_failed_rebuild_trains_from_zero_with_fresh_modules(tmp_path, reference):
+    config = pendulum()
+    folder = paused_and_moved(tmp_path, config)
+    record = portable.read(folder)
+    record["portable"]["digest"] = "0" * 64  # the whole replay runs, then fails
+    portable.write(folder, record)
+    assert logs(train(config, tmp_path, restart=True)) == reference
+    assert portable.exists(folder / "before-restart")
+
+
+@pytest.mark.parametrize("local", ["damaged", "older"])
+def test_a_newer_record_wins_over_a_damaged_or_older_checkpoint_here(tmp_path, reference, local):
+    config = pendulum()
+    store = tmp_path / "store"
+    train(config, store, stop_at=400)
+    older = tmp_path / "older-cache"
+    shutil.copytree(checkpoint_dir(store, config.run_id()), older)
+    paused_and_moved(store, config, step=600)
+    shutil.copytree(older, checkpoint_dir(store, config.run_id()))  # the machine comes back with its old cache
+    if local == "damaged":
+        for path in checkpoint_files(store, config.run_id()):
+            path.write_bytes(b"garbage")
+    assert logs(train(config, store)) == reference
+
+
+class _Code:
+    def __reduce__(self):
+        return (print, ("this ran",))
+
+
+def test_a_record_holding_code_is_refused_unrun(tmp_path, capfd):
+    config = pendulum()
+    folder = paused_and_moved(tmp_path, config)
+    raw = io.BytesIO()
+    torch.save({"portable": _Code()}, raw)
+    (folder / portable.RECORD).write_bytes(lzma.compress(raw.getvalue()))
+    with pytest.raises(NoCheckpoint, match="damaged or not a portable checkpoint"):
+        train(config, tmp_path)
+    assert "this ran" not in capfd.readouterr().out
+
+
+def test_a_garbled_record_is_refused_and_restart_keeps_it_aside(tmp_path, reference):
+    config = pendulum()
+    folder = paused_and_moved(tmp_path, config)
     (folder / portable.RECORD).write_bytes(b"garbage")
     with pytest.raises(NoCheckpoint, match="resume.pt is damaged"):
-        train(config, tmp_path / "store")
-    assert logs(train(config, tmp_path / "store", restart=True)) == reference
+        train(config, tmp_path)
+    assert logs(train(config, tmp_path, restart=True)) == reference
     assert (folder / "before-restart" / portable.RECORD).read_bytes() == b"garbage"
 
 
 def test_a_record_of_another_run_is_refused_by_name(tmp_path):
     a, b = pendulum(seed=0), pendulum(seed=1)
-    train(a, tmp_path, stop_at=400)
-    train(b, tmp_path, stop_at=400)
-    portable.pack_store(tmp_path)
-    move_to_a_new_machine(tmp_path, b)
+    paused_and_moved(tmp_path, a, step=400)
+    paused_and_moved(tmp_path, b, step=400)
     shutil.copy(tmp_path / a.run_id() / portable.RECORD, tmp_path / b.run_id() / portable.RECORD)
     with pytest.raises(NoCheckpoint, match=f"belongs to run {a.run_id()}, not {b.run_id()}"):
         train(b, tmp_path)
 
 
-def test_a_wrapped_buffer_cannot_be_packed(tmp_path):
-    config = pendulum(buffer_size=500)
-    train(config, tmp_path, stop_at=600)
-    with pytest.raises(ValueError, match="it wrapped"):
-        portable.pack_store(tmp_path)
-    assert not portable.exists(tmp_path / config.run_id())
+def test_a_run_that_cannot_be_packed_is_reported_and_the_others_are_packed(tmp_path):
+    wrapped, fine = pendulum(buffer_size=500), pendulum(seed=1)
+    train(wrapped, tmp_path, stop_at=600)
+    train(fine, tmp_path, stop_at=600)
+    written, problems = portable.pack_store(tmp_path)
+    assert [w[0] for w in written] == [fine.run_id()]
+    assert len(problems) == 1 and problems[0].startswith(wrapped.run_id()) and "it wrapped" in problems[0]
+    assert not portable.exists(tmp_path / wrapped.run_id())
 
 
 def test_lift_rebuilds_bit_for_bit_from_its_actions(tmp_path):
@@ -118,7 +210,5 @@ def test_lift_rebuilds_bit_for_bit_from_its_actions(tmp_path):
                             probe_thresholds=(0.1,), probe_thresholds_std=(2.4,))  # fmt: skip
     reference = logs(train(config, tmp_path / "reference"))
     store = tmp_path / "store"
-    train(config, store, stop_at=150)
-    assert [s for _, s, _ in portable.pack_store(store)] == [150]
-    move_to_a_new_machine(store, config)
+    paused_and_moved(store, config, step=150)
     assert logs(train(config, store)) == reference
