@@ -383,9 +383,10 @@ class _Run:
             state = portable.rebuild(record, self.env, self.buffer, self.novelty, self.probes, self.config)
         except (ValueError, portable.RebuildMismatch) as err:
             if not restart:
-                resume = f"; delete it to resume from the checkpoint here at step {local_step:,}" if local_step is not None else ""
-                raise NoCheckpoint(f"run {self.run_dir.name} cannot resume from its portable checkpoint {record_path}: {err}{resume}. "
-                                   "Rerun with --restart to train it from step 0 (its logs are moved to before-restart/)") from err  # fmt: skip
+                then = (f"to drop it and resume from the checkpoint here at step {local_step:,}" if local_step is not None
+                        else "to train it from step 0 (its logs are moved to before-restart/)")  # fmt: skip
+                raise NoCheckpoint(f"run {self.run_dir.name} cannot resume from its portable checkpoint {record_path}: {err}. "
+                                   f"Rerun with --restart {then}") from err  # fmt: skip
             if local_step is not None:  # git still has the record; the checkpoint here carries on
                 record_path.unlink()
                 print(f"eecl_lite: {record_path}: {err}; removed, resuming from the checkpoint here at step {local_step:,}", file=sys.stderr)

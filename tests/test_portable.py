@@ -212,3 +212,17 @@ def test_lift_rebuilds_bit_for_bit_from_its_actions(tmp_path):
     store = tmp_path / "store"
     paused_and_moved(store, config, step=150)
     assert logs(train(config, store)) == reference
+
+
+def test_an_unusable_record_beside_an_older_checkpoint_here_says_so_and_restart_resumes_from_that(tmp_path, reference):
+    config = pendulum()
+    train(config, tmp_path, stop_at=400)
+    older = tmp_path / "older-cache"
+    shutil.copytree(checkpoint_dir(tmp_path, config.run_id()), older)
+    folder = paused_and_moved(tmp_path, config, step=600)
+    shutil.copytree(older, checkpoint_dir(tmp_path, config.run_id()))
+    (folder / portable.RECORD).write_bytes(b"garbage")
+    with pytest.raises(NoCheckpoint, match="--restart to drop it and resume from the checkpoint here at step 400"):
+        train(config, tmp_path)
+    assert logs(train(config, tmp_path, restart=True)) == reference
+    assert not portable.exists(folder)
