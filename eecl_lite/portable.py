@@ -261,14 +261,15 @@ def rebuild(record: Mapping[str, Any], env: Any, buffer: ReplayBuffer, novelty: 
 
 
 # -- a store at a time --------------------------------------------------------------------------
-def pack_store(store: str | Path, checkpoint_root: str | Path | None = None) -> tuple[list[tuple[str, int, int]], list[str]]:
+def pack_store(store: str | Path, checkpoint_root: str | Path | None = None, running: bool = False) -> tuple[list[tuple[str, int, int]], list[str]]:
     """Pack the newest checkpoint of every unfinished run of ``store`` that has one on this machine
-    and is not training now into its run folder. A record already at that step, or newer, is kept
-    (no new bytes to commit). Returns ``(run_id, step, bytes)`` per record written, and what could
-    not be packed, run by run (the others are packed all the same)."""
+    into its run folder: the paused runs, and with ``running`` also those training now (a record
+    to commit mid-sitting, at their last checkpoint). A record already at that step, or newer, is
+    kept (no new bytes to commit). Returns ``(run_id, step, bytes)`` per record written, and what
+    could not be packed, run by run (the others are packed all the same)."""
     written, problems = [], []
     for run_dir in sorted(p for p in Path(store).iterdir() if p.is_dir()) if Path(store).is_dir() else []:
-        if (run_dir / rf.RESULT).exists() or (run_dir / rf.FAILED).exists() or rf.is_locked(run_dir):
+        if (run_dir / rf.RESULT).exists() or (run_dir / rf.FAILED).exists() or (rf.is_locked(run_dir) and not running):
             continue
         state, _, notes = checkpoints.load_latest(checkpoints.checkpoint_dir(store, run_dir.name, checkpoint_root))
         for note in notes:
@@ -297,8 +298,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m eecl_lite.portable", description=__doc__.split("\n\n")[0])
     parser.add_argument("--store", required=True, help="the run store whose unfinished runs to pack, e.g. data/runs")
     parser.add_argument("--checkpoint-dir", default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
+    parser.add_argument("--running", action="store_true", help="also pack the runs training now, at their last checkpoint")
     args = parser.parse_args(argv)
-    written, problems = pack_store(args.store, args.checkpoint_dir)
+    written, problems = pack_store(args.store, args.checkpoint_dir, args.running)
     for run_id, step, size in written:
         print(f"{run_id}: packed at step {step:,} ({size / 2**20:.1f} MB)")
     for problem in problems:

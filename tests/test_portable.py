@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from eecl_lite import RunConfig, portable
+from eecl_lite import run_folder as rf
 from eecl_lite import train as train_module
 from eecl_lite.checkpoints import checkpoint_dir
 from eecl_lite.sweep import orphaned_at, pause
@@ -226,3 +227,11 @@ def test_an_unusable_record_beside_an_older_checkpoint_here_says_so_and_restart_
         train(config, tmp_path)
     assert logs(train(config, tmp_path, restart=True)) == reference
     assert not portable.exists(folder)
+
+
+def test_a_run_training_now_is_packed_only_when_asked(tmp_path):
+    config = pendulum()
+    folder = train(config, tmp_path, stop_at=400)
+    with rf.exclusive(folder):  # as a training process holds it
+        assert portable.pack_store(tmp_path) == ([], [])
+        assert [s for _, s, _ in portable.pack_store(tmp_path, running=True)[0]] == [400]
