@@ -86,7 +86,8 @@ def load_latest(folder: Path) -> tuple[dict[str, Any] | None, Path | None, list[
     when there is none (the run starts from step 0).
 
     A checkpoint that cannot be read (truncated, garbage, empty) is moved aside to
-    ``<name>.damaged`` and the previous one is tried; ``notes`` says what happened, file by file.
+    ``<name>.damaged`` and the previous one is tried; ``notes`` says what happened, file by file
+    (non-empty with no state: every checkpoint was damaged).
     """
     notes: list[str] = []
     files = _files(folder) if folder.is_dir() else []
@@ -103,8 +104,6 @@ def load_latest(folder: Path) -> tuple[dict[str, Any] | None, Path | None, list[
             notes.append(f"checkpoint {path} is damaged ({type(err).__name__}: {str(err)[:80]}); moved to {damaged.name}")
             continue
         return state, path, notes
-    if files:
-        notes.append("no readable checkpoint is left: the run restarts from step 0")
     return None, None, notes
 
 

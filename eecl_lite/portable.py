@@ -31,7 +31,7 @@ import lzma
 import pickle
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -215,7 +215,7 @@ def check_here(record: Mapping[str, Any], config: RunConfig) -> None:
 
 
 def rebuild(record: Mapping[str, Any], env: Any, buffer: ReplayBuffer, novelty: Sequence[Any], probes: Mapping[str, Any],
-            config: RunConfig) -> dict[str, Any]:  # fmt: skip
+            config: RunConfig, on_episode: Callable[[int], None] | None = None) -> dict[str, Any]:  # fmt: skip
     """The full checkpoint ``record`` was packed from, by replaying its actions in ``env``.
 
     ``buffer``, ``novelty`` and ``probes`` must be fresh (as a run builds them); they are filled
@@ -224,6 +224,9 @@ def rebuild(record: Mapping[str, Any], env: Any, buffer: ReplayBuffer, novelty: 
 
     :raises RebuildMismatch: an episode replayed differently from its log, or the rebuilt buffer,
         memories or networks' fingerprint differ from the packed ones.
+
+    ``on_episode`` is called after each replayed episode with the steps replayed so far (a rebuild
+    of a long run takes many minutes; the caller can say how far it is).
     """
     p = record["portable"]
     actions, t, before = p["actions"], 0, config.method in SCORES_STATE_BEFORE_STEP
@@ -250,6 +253,8 @@ def rebuild(record: Mapping[str, Any], env: Any, buffer: ReplayBuffer, novelty: 
         wrong = [f"{k} {logged[k]!r} logged, {v!r} replayed" for k, v in replayed.items() if k in logged and logged[k] != v]
         if wrong:
             raise RebuildMismatch(f"episode {episode} (steps {t - length:,} to {t:,}) replayed differently from its log: {'; '.join(wrong)}")
+        if on_episode is not None:
+            on_episode(t)
     state = {k: v for k, v in record.items() if k != "portable"}
     state.update(buffer=buffer.state_dict(), novelty=[m.state_dict() for m in novelty],
                  probes={k: m.state_dict() for k, m in probes.items()})  # fmt: skip

@@ -146,12 +146,15 @@ def pause(store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str]
 
 def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_root: str | os.PathLike[str] | None = None,
            milestone: int | None = None) -> list[dict]:
-    """One row per run: state (done, running, paused, orphaned, failed, not started), step, steps/s, time
-    left to the run's next goal (the milestone while below it, else its budget)."""
+    """One row per run: state (done, running, rebuilding, paused, orphaned, failed, not started), step,
+    steps/s, time left to the run's next goal (the milestone while below it, else its budget; for a
+    run rebuilding its portable checkpoint, the step it was packed at)."""
     rows = []
     for c in runs:
         live = checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root) / "status.json"
         info = json.loads(live.read_text()) if live.exists() else {}
+        if "rebuilding_to" in info and not is_locked(c, store):
+            info = {}  # a rebuild that was stopped: the logs say where the run stands
         step = info.get("step", progress(c, store))
         rate = info.get("steps_per_s")
         if is_done(c, store):
@@ -159,13 +162,15 @@ def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_
         elif is_failed(c, store):
             state = "failed"
         elif is_locked(c, store):
-            state = "running"
+            state = "rebuilding" if "rebuilding_to" in info else "running"  # replaying its portable checkpoint first
         elif step and orphaned_at(c, store, checkpoint_root):
             state = "orphaned"  # logs, but no checkpoint here: --restart trains it from step 0
         else:
             state = "paused" if step else "not started"
         goal = milestone if milestone is not None and step < milestone < c.total_steps else c.total_steps
-        left = (goal - step) / rate if rate and state == "running" else None
+        if state == "rebuilding":
+            goal = info["rebuilding_to"]  # step counts the steps replayed; training goes on from there
+        left = (goal - step) / rate if rate and state in ("running", "rebuilding") else None
         rows.append({"run_id": c.run_id(), "state": state, "step": step, "total_steps": c.total_steps, "steps_per_s": rate,
                      "goal": goal, "eta_s": left})  # fmt: skip
     return rows
@@ -178,7 +183,7 @@ def print_status(runs: Sequence[RunConfig], store: str | os.PathLike[str], check
         rate = f"{r['steps_per_s']:6.1f} steps/s" if r["steps_per_s"] else " " * 13
         eta = f"{r['eta_s'] / 3600:5.1f} h to {r['goal']:,}" if r["eta_s"] is not None else ""
         print(f"{r['state']:<12}{r['step']:>9,}/{r['total_steps']:<9,} {rate}  {eta:<18} {r['run_id']}")
-    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "paused", "orphaned", "failed", "not started")}
-    print(", ".join(f"{n} {s}" for s, n in counts.items() if n or s != "orphaned") + f" of {len(rows)} runs; store {store}")
+    counts = {s: sum(r["state"] == s for r in rows) for s in ("done", "running", "rebuilding", "paused", "orphaned", "failed", "not started")}
+    print(", ".join(f"{n} {s}" for s, n in counts.items() if n or s not in ("orphaned", "rebuilding")) + f" of {len(rows)} runs; store {store}")
     if counts["orphaned"]:
         print("orphaned: logs but no checkpoint on this machine; the sweep's --restart trains them from step 0 (make sweep RESTART=1)")

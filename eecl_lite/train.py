@@ -181,10 +181,7 @@ class _Run:
         state_dim = int(np.prod(env.observation_space.shape))
         low, high = env.action_space.low, env.action_space.high
         self.agent = TD3(state_dim, low, high, config.td3)
-        # A buffer larger than the budget never wraps, so its unused tail is not allocated.
-        self.buffer = ReplayBuffer(state_dim, len(low), min(config.td3.buffer_size, config.total_steps))
-        self.novelty = bonus_modules(config, state_dim)
-        self.probes = probe_modules(config, state_dim)
+        self._fresh_modules()
         self.episode_columns = EPISODE_COLUMNS + list(self.probes)
         self.t = 0  # environment steps taken
         self.episode = 0
@@ -201,6 +198,8 @@ class _Run:
         if portable.exists(run_dir) and self._unpack(restart, None if state is None else int(state["t"])):
             state, path, more = checkpoints.load_latest(ckpt_dir)
             notes += more
+        if state is None and notes:  # said only now: a rebuilt portable checkpoint would have saved the run
+            notes.append("no readable checkpoint is left: the run restarts from step 0")
         for note in notes:
             print(f"eecl_lite: {note}", file=sys.stderr)
         self.sittings: list[dict[str, Any]] = []  # one entry per process that trained this run
@@ -217,6 +216,14 @@ class _Run:
         self.sittings.append({"from_step": self.t, "started": prov["started"], "git_commit": prov["git_commit"],
                               "git_dirty": prov["git_dirty"], "env_backend": config.env_backend, "machine": prov["machine"],
                               "cpu_type": prov["cpu_type"], **self.rebuilt})  # fmt: skip
+
+    def _fresh_modules(self) -> None:
+        """An empty replay buffer, bonus and probe memories, as a run starts with them."""
+        state_dim, action_dim = int(np.prod(self.env.observation_space.shape)), len(self.env.action_space.low)
+        # A buffer larger than the budget never wraps, so its unused tail is not allocated.
+        self.buffer = ReplayBuffer(state_dim, action_dim, min(self.config.td3.buffer_size, self.config.total_steps))
+        self.novelty = bonus_modules(self.config, state_dim)
+        self.probes = probe_modules(self.config, state_dim)
 
     # -- the loop: Algorithm 1 -------------------------------------------------------------
     def loop(self, progress: bool, stop_at: int | None, pause_file: Path) -> None:
@@ -331,11 +338,15 @@ class _Run:
         rf.write_csv(self.run_dir / rf.EVALS, self.evals, EVAL_COLUMNS)  # visible while training
         rf.write_csv(self.run_dir / rf.EVAL_EPISODES, self.eval_episodes, EVAL_EPISODE_COLUMNS)
 
-    def _status(self, sitting: tuple[float, int], now: float) -> None:
-        """Where the run stands, for the sweep's status view (not a log: it has wall-clock times)."""
+    def _status(self, sitting: tuple[float, int], now: float, rebuilding: tuple[int, int] | None = None) -> None:
+        """Where the run stands, for the sweep's status view (not a log: it has wall-clock times).
+        ``rebuilding``: (steps replayed, of how many) while a portable checkpoint is rebuilt."""
         elapsed = now - sitting[0]
-        status = {"step": self.t, "total_steps": self.config.total_steps, "updated": time.time(),
-                  "steps_per_s": (self.t - sitting[1]) / elapsed if elapsed > 0 else None, "pid": os.getpid()}  # fmt: skip
+        step = self.t if rebuilding is None else rebuilding[0]
+        status = {"step": step, "total_steps": self.config.total_steps, "updated": time.time(),
+                  "steps_per_s": (step - sitting[1]) / elapsed if elapsed > 0 else None, "pid": os.getpid()}  # fmt: skip
+        if rebuilding is not None:
+            status["rebuilding_to"] = rebuilding[1]
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
         tmp = self.ckpt_dir / "status.json.tmp"
         tmp.write_text(json.dumps(status))
@@ -380,7 +391,8 @@ class _Run:
             print(f"eecl_lite: rebuilding {self.run_dir.name}'s checkpoint at step {t:,} from {portable.RECORD} "
                   "(stepping the environment through its episodes again)", file=sys.stderr)  # fmt: skip
             began = time.perf_counter()
-            state = portable.rebuild(record, self.env, self.buffer, self.novelty, self.probes, self.config)
+            state = portable.rebuild(record, self.env, self.buffer, self.novelty, self.probes, self.config,
+                                     on_episode=lambda n: self._status((began, 0), time.perf_counter(), rebuilding=(n, t)))  # fmt: skip
         except (ValueError, portable.RebuildMismatch) as err:
             if not restart:
                 then = (f"to drop it and resume from the checkpoint here at step {local_step:,}" if local_step is not None
@@ -396,10 +408,7 @@ class _Run:
                       f"{portable.RECORD} are in {aside}", file=sys.stderr)  # fmt: skip
             return False
         finally:  # a rebuild that began leaves filled modules; fresh ones for whatever comes next
-            dims = self.buffer.state.shape[1], self.buffer.action.shape[1]
-            self.buffer = ReplayBuffer(*dims, self.buffer.capacity)
-            self.novelty = bonus_modules(self.config, dims[0])
-            self.probes = probe_modules(self.config, dims[0])
+            self._fresh_modules()
         checkpoints.save(state, self.ckpt_dir, t)
         self.rebuilt = {"rebuilt_from_portable_at": t, "rebuild_s": round(time.perf_counter() - began, 1)}
         return True

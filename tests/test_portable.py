@@ -14,7 +14,7 @@ from eecl_lite import RunConfig, portable
 from eecl_lite import run_folder as rf
 from eecl_lite import train as train_module
 from eecl_lite.checkpoints import checkpoint_dir
-from eecl_lite.sweep import orphaned_at, pause
+from eecl_lite.sweep import orphaned_at, pause, status
 from eecl_lite.train import NoCheckpoint, train
 from tests.conftest import checkpoint_files
 
@@ -145,7 +145,7 @@ def test_restart_after_a_failed_rebuild_trains_from_zero_with_fresh_modules(tmp_
 
 
 @pytest.mark.parametrize("local", ["damaged", "older"])
-def test_a_newer_record_wins_over_a_damaged_or_older_checkpoint_here(tmp_path, reference, local):
+def test_a_newer_record_wins_over_a_damaged_or_older_checkpoint_here(tmp_path, reference, local, capfd):
     config = pendulum()
     store = tmp_path / "store"
     train(config, store, stop_at=400)
@@ -156,7 +156,32 @@ def test_a_newer_record_wins_over_a_damaged_or_older_checkpoint_here(tmp_path, r
     if local == "damaged":
         for path in checkpoint_files(store, config.run_id()):
             path.write_bytes(b"garbage")
+    capfd.readouterr()
     assert logs(train(config, store)) == reference
+    err = capfd.readouterr().err
+    assert ("damaged" in err) == (local == "damaged")
+    assert "restarts from step 0" not in err  # the record saved the run; no note may say otherwise
+
+
+def test_the_status_shows_a_rebuild_as_it_goes_and_then_the_training(tmp_path, monkeypatch):
+    config = pendulum()
+    paused_and_moved(tmp_path, config)
+    seen, real = [], portable.rebuild
+
+    def watched(*args, on_episode, **kwargs):
+        def look(n):
+            on_episode(n)
+            seen.append(status([config], tmp_path)[0])
+
+        return real(*args, on_episode=look, **kwargs)
+
+    monkeypatch.setattr(portable, "rebuild", watched)
+    train(config, tmp_path, stop_at=800)
+    assert [r["state"] for r in seen] == ["rebuilding"] * len(seen) and len(seen) >= 2
+    assert [r["step"] for r in seen] == sorted(r["step"] for r in seen) and seen[-1]["step"] == 600
+    assert all(r["goal"] == 600 and r["eta_s"] is not None for r in seen)
+    row = status([config], tmp_path)[0]
+    assert row["state"] == "paused" and row["step"] == 800  # trained on past the rebuild, then stopped
 
 
 class _Code:
