@@ -85,10 +85,10 @@ def merged(earlier: list[dict], new: dict) -> list[dict]:
 
 def newest_td3_checkpoint() -> Path | None:
     """The highest-step checkpoint of any study TD3 run on this machine, or None."""
-    from eecl_lite.checkpoints import _files, checkpoint_dir
+    from eecl_lite.checkpoints import checkpoint_dir, files
 
     store = REPO / "data" / "runs"
-    found = [(int(path.stem.removeprefix("checkpoint-")), path) for run in store.glob("Lift-td3-s*") for path in _files(checkpoint_dir(store, run.name))]
+    found = [(int(path.stem.removeprefix("checkpoint-")), path) for run in store.glob("Lift-td3-s*") for path in files(checkpoint_dir(store, run.name))]
     return max(found)[1] if found else None
 
 

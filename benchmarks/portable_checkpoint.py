@@ -9,6 +9,10 @@ benchmarks/results/portable_checkpoint.json. Timings taken beside a running swee
 bounds; the JSON says what else was running.
 
     python benchmarks/portable_checkpoint.py --store data/runs --run Lift-eecl-s3-b8bcb2e3b9
+
+The rebuild goes through ``train``, as a resume on a machine without the cache does; it trains
+one more episode after the rebuilt step before it stops, and ``rebuild_s`` is the time the run
+itself records for the rebuild (``progress.json``'s sitting).
 """
 
 from __future__ import annotations
@@ -26,12 +30,11 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from threadpoolctl import threadpool_limits  # noqa: E402
 
 from eecl_lite import checkpoints, portable  # noqa: E402
 from eecl_lite import run_folder as rf  # noqa: E402
 from eecl_lite.config import RunConfig  # noqa: E402
-from eecl_lite.envs import make_env  # noqa: E402
+from eecl_lite.train import train  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -56,52 +59,48 @@ def same(a: object, b: object, where: str = "checkpoint") -> list[str]:
     return [] if a == b else [f"{where}: {a!r} != {b!r}"]
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> dict[str, object]:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--store", default="data/runs")
     parser.add_argument("--run", required=True, help="run id of an unfinished run with a checkpoint here")
     parser.add_argument("--checkpoint-dir", default=None)
     parser.add_argument("--beside", default="nothing", help="what else ran on the machine, for the record")
-    args = parser.parse_args()
-    from eecl_lite.train import _Run  # the run's own construction: modules, buffer, the unpack path
+    parser.add_argument("--out", type=Path, default=RESULTS / "portable_checkpoint.json", help="where the measurement is written")
+    args = parser.parse_args(argv)
 
     source = checkpoints.checkpoint_dir(args.store, args.run, args.checkpoint_dir)
-    full_path = checkpoints._files(source)[0]
-    full_bytes = full_path.stat().st_size
-    original = torch.load(full_path, weights_only=False, map_location="cpu")
-    config = RunConfig.from_dict(original["meta"]["config"])
+    found = checkpoints.files(source)
+    if not found:
+        raise SystemExit(f"no checkpoint of {args.run} in {source}: run the benchmark on a machine that trained it")
+    full_bytes = found[0].stat().st_size
+    original = torch.load(found[0], weights_only=False, map_location="cpu")
+    config, step = RunConfig.from_dict(original["meta"]["config"]), int(original["t"])
     with tempfile.TemporaryDirectory() as tmp:
-        run_dir = Path(tmp) / "store" / args.run
+        store, ckpt_root = Path(tmp) / "store", Path(tmp) / "checkpoints"
+        run_dir = store / args.run
         run_dir.mkdir(parents=True)
         shutil.copy(Path(args.store) / args.run / rf.CONFIG, run_dir / rf.CONFIG)
         t0 = time.perf_counter()
         portable.write(run_dir, portable.pack(original))
         pack_s = time.perf_counter() - t0
         record_bytes = (run_dir / portable.RECORD).stat().st_size
-        env_kwargs = dict(horizon=config.horizon, reward_shaping=config.reward_shaping, control_freq=config.control_freq,
-                          controller=config.controller, seed=config.seed, observation_set=config.observation_set,
-                          env_backend=config.env_backend)  # fmt: skip
-        env, eval_env = make_env(config.env, **env_kwargs), make_env(config.env, **env_kwargs)
-        ckpt_dir = Path(tmp) / "checkpoints"
-        with threadpool_limits(limits=1, user_api="blas"):
-            torch.set_num_threads(config.torch_threads)
-            t0 = time.perf_counter()
-            _Run(config, run_dir, ckpt_dir, env, eval_env)
-            rebuild_s = time.perf_counter() - t0
-        rebuilt = torch.load(checkpoints._files(ckpt_dir)[0], weights_only=False, map_location="cpu")
-        differences = same(original, rebuilt)
-    step = int(original["t"])
+        # As a machine without the cache resumes it: rebuild, then one more episode, then stop.
+        train(config, store, progress=False, checkpoint_root=ckpt_root, stop_at=step)
+        rebuild_s = json.loads((run_dir / rf.PROGRESS).read_text())["sittings"][-1]["rebuild_s"]
+        at_step = checkpoints.checkpoint_dir(store, args.run, ckpt_root) / f"checkpoint-{step}.pt"
+        differences = same(original, torch.load(at_step, weights_only=False, map_location="cpu"))
     summary = {
         "run_id": args.run, "step": step, "full_checkpoint_MB": full_bytes / 2**20, "portable_MB": record_bytes / 2**20,
         "size_ratio": full_bytes / record_bytes, "pack_s": pack_s, "rebuild_s": rebuild_s,
-        "rebuild_steps_per_s": step / rebuild_s, "identical": not differences, "differences": differences[:20],
+        "rebuild_steps_per_s": step / rebuild_s if rebuild_s else None, "identical": not differences, "differences": differences[:20],
         "cpu_type": rf.cpu_type(), "beside": args.beside, "measured": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }  # fmt: skip
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "portable_checkpoint.json").write_text(json.dumps(summary, indent=1) + "\n")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(summary, indent=1) + "\n")
     print(json.dumps(summary, indent=1))
     if differences:
         raise SystemExit(f"the rebuilt checkpoint differs from the original: {differences[:5]}")
+    return summary
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ import torch
 
 from eecl_lite.run_folder import atomic_write
 
-__all__ = ["checkpoint_root", "checkpoint_dir", "exists", "save", "load_latest", "adopt_legacy", "discard", "KEEP"]
+__all__ = ["checkpoint_root", "checkpoint_dir", "exists", "files", "save", "load_latest", "adopt_legacy", "discard", "KEEP"]
 
 ENV_VAR = "EECL_LITE_CHECKPOINTS"
 KEEP = 2  # a damaged newest checkpoint falls back to the one before it
@@ -54,8 +54,9 @@ def checkpoint_dir(store: str | os.PathLike[str], run_id: str, root: str | os.Pa
     return checkpoint_root(root) / store_key(store) / run_id
 
 
-def _files(folder: Path) -> list[Path]:
-    """Checkpoints in ``folder``, newest (highest step) first."""
+def files(folder: Path) -> list[Path]:
+    """Checkpoint files in ``folder``, newest (highest step) first: unread and untouched (a sweep may
+    be training the run; ``load_latest`` moves damaged ones aside, this never does)."""
     found = []
     for path in folder.glob("checkpoint-*.pt"):
         step = path.stem.removeprefix("checkpoint-")
@@ -66,7 +67,7 @@ def _files(folder: Path) -> list[Path]:
 
 def exists(folder: Path) -> bool:
     """True when ``folder`` holds a checkpoint file (readable or not: loading is what tells)."""
-    return folder.is_dir() and bool(_files(folder))
+    return folder.is_dir() and bool(files(folder))
 
 
 def save(state: dict[str, Any], folder: Path, step: int) -> Path:
@@ -76,7 +77,7 @@ def save(state: dict[str, Any], folder: Path, step: int) -> Path:
         stale.unlink(missing_ok=True)
     path = folder / f"checkpoint-{step}.pt"
     atomic_write(path, lambda fh: torch.save(state, fh))
-    for old in _files(folder)[KEEP:]:
+    for old in files(folder)[KEEP:]:
         old.unlink(missing_ok=True)
     return path
 
@@ -90,8 +91,7 @@ def load_latest(folder: Path) -> tuple[dict[str, Any] | None, Path | None, list[
     (non-empty with no state: every checkpoint was damaged).
     """
     notes: list[str] = []
-    files = _files(folder) if folder.is_dir() else []
-    for path in files:
+    for path in files(folder) if folder.is_dir() else []:
         try:
             state = torch.load(path, weights_only=False, map_location="cpu")
             if not isinstance(state, dict) or "t" not in state:

@@ -25,9 +25,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from eecl_lite.config import ENV_BACKENDS, OBSERVATION_SETS, ConfigError, check_env_id
+from eecl_lite.config import ENV_BACKENDS, OBSERVATION_SETS, ConfigError, RunConfig, check_env_id
 
-__all__ = ["make_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout", "OBSERVATION_PARTS"]
+__all__ = ["make_env", "run_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout", "OBSERVATION_PARTS"]
 
 #: The parts each observation set keeps, in robosuite's flat order (None: every enabled part).
 #: robosuite 1.4.0 (the authors' version; its robots/robot.py and single_arm.py) made
@@ -215,6 +215,16 @@ def make_env(
     if env_backend == "fast":
         env.accelerated = _accelerate(raw)
     return gym.wrappers.TimeLimit(env, max_episode_steps=horizon)
+
+
+def run_env(config: RunConfig, render_size: int | None = None) -> gym.Env:
+    """The environment run ``config`` trains and evaluates in: every setting of its own, so a
+    replay of its policy (a video, a rebuilt checkpoint) steps the dynamics it was trained on."""
+    if config.env != "Lift":
+        return make_env(config.env)
+    return make_env(config.env, horizon=config.horizon, reward_shaping=config.reward_shaping, control_freq=config.control_freq,
+                    controller=config.controller, render_size=render_size, seed=config.seed,
+                    observation_set=config.observation_set, env_backend=config.env_backend)  # fmt: skip
 
 
 def render_frame(env: gym.Env, camera: str = "frontview", size: int = 256) -> np.ndarray:

@@ -37,7 +37,7 @@ from eecl_lite import checkpoints, portable
 from eecl_lite import run_folder as rf
 from eecl_lite.bonus import AUTHORS_SECOND_MODULE, SCORES_STATE_BEFORE_STEP, bonus_modules, probe_modules
 from eecl_lite.config import ConfigError, RunConfig
-from eecl_lite.envs import episode_seed, make_env
+from eecl_lite.envs import episode_seed, run_env
 from eecl_lite.replay_buffer import ReplayBuffer
 from eecl_lite.td3 import TD3
 from eecl_lite.video import save_policy
@@ -130,13 +130,8 @@ def train(
     if (run_dir / rf.FAILED).exists():
         raise Diverged(f"run {run_dir.name} failed before ({run_dir / rf.FAILED}); retry it with --retry-failed")
     # Build everything that can fail on bad input before writing anything.
-    env_kwargs = {} if config.env != "Lift" else dict(
-        horizon=config.horizon, reward_shaping=config.reward_shaping,
-        control_freq=config.control_freq, controller=config.controller,
-        seed=config.seed, observation_set=config.observation_set, env_backend=config.env_backend,
-    )  # fmt: skip
     # The evaluation env is built like the training one, cube included; only its episodes differ.
-    env, eval_env = make_env(config.env, **env_kwargs), make_env(config.env, **env_kwargs)
+    env, eval_env = run_env(config), run_env(config)
     _check_memory(config, int(np.prod(env.observation_space.shape)), int(np.prod(env.action_space.shape)))
     if Path(store).exists() and not Path(store).is_dir():
         raise NotADirectoryError(20, "the run store is a file, not a folder", str(store))

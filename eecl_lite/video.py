@@ -22,7 +22,7 @@ import torch
 
 from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
-from eecl_lite.envs import episode_seed, make_env, render_frame
+from eecl_lite.envs import episode_seed, render_frame, run_env
 from eecl_lite.td3 import Actor
 
 __all__ = ["save_policy", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "gif_bytes", "frame_strip", "strip_picks", "POLICY"]
@@ -107,7 +107,7 @@ def rollout_frames(run_dir: Path, episode: int = 0, size: int = 256, every: int 
 
 
 def _rollout(actor: Actor, config: RunConfig, episode: int, size: int, every: int, camera: str) -> tuple[list[np.ndarray], float]:
-    env = make_env("Lift", horizon=config.horizon, seed=config.seed, observation_set=config.observation_set, render_size=size)
+    env = run_env(config, render_size=size)  # the run's controller, rate and reward, not the defaults
     obs, _ = env.reset(seed=episode_seed(config.seed + 100, episode))
     frames, ret, done, t = [render_frame(env, camera, size)], 0.0, False, 0
     while not done:

@@ -42,3 +42,28 @@ def test_the_targets_table_has_a_late_training_row_per_cpu_type(tmp_path):
 def test_an_unknown_benchmark_script_is_named_with_the_ones_there_are():
     with pytest.raises(FileNotFoundError, match=r"no benchmark script 'target'.*late_training, .*targets"):
         benchmark_script("target")
+
+
+def test_the_portable_checkpoint_benchmark_rebuilds_a_paused_run_to_the_same_checkpoint(tmp_path):
+    """The benchmark's own check: the checkpoint rebuilt from a run's record equals the run's, every
+    array and number of it (its timing is measured by `make bench`; only what it reports is checked)."""
+    from eecl_lite import RunConfig
+    from eecl_lite.checkpoints import checkpoint_dir
+    from eecl_lite.train import train
+
+    config = RunConfig(env="Pendulum-v1", method="eecl", total_steps=1000, eval_every=200, eval_episodes=1, checkpoint_every=200)
+    config = config.replace(hidden_sizes=(32, 32), start_steps=200, batch_size=32, buffer_size=10_000, state_sample_every=10)
+    store = tmp_path / "store"
+    train(config, store, stop_at=600)
+    before = sorted(p.name for p in checkpoint_dir(store, config.run_id()).iterdir())
+    out = tmp_path / "portable.json"
+    summary = benchmark_script("portable_checkpoint").main(["--store", str(store), "--run", config.run_id(), "--out", str(out)])
+    assert summary["identical"] and summary["differences"] == [] and summary["step"] == 600
+    assert summary["rebuild_s"] >= 0 and summary["size_ratio"] > 1
+    assert json.loads(out.read_text()) == summary
+    assert sorted(p.name for p in checkpoint_dir(store, config.run_id()).iterdir()) == before  # the run's own cache untouched
+
+
+def test_the_portable_checkpoint_benchmark_names_a_run_with_no_checkpoint_here(tmp_path):
+    with pytest.raises(SystemExit, match="no checkpoint of Lift-td3-s0-x"):
+        benchmark_script("portable_checkpoint").main(["--store", str(tmp_path), "--run", "Lift-td3-s0-x", "--out", str(tmp_path / "o.json")])

@@ -97,8 +97,8 @@ def test_an_episode_the_environment_replays_differently_is_refused_and_nothing_i
     config = pendulum()
     folder = paused_and_moved(tmp_path, config)
     before = logs(folder)
-    make_env = train_module.make_env
-    monkeypatch.setattr(train_module, "make_env", lambda *a, **k: OneRewardOff(make_env(*a, **k)))
+    run_env = train_module.run_env
+    monkeypatch.setattr(train_module, "run_env", lambda *a, **k: OneRewardOff(run_env(*a, **k)))
     with pytest.raises(NoCheckpoint, match=r"episode 1 \(steps 200 to 400\) replayed differently from its log: env_return .*--restart"):
         train(config, tmp_path)
     assert not checkpoint_files(tmp_path, config.run_id()) and logs(folder) == before and portable.exists(folder)
@@ -118,8 +118,8 @@ def test_a_buffer_the_episodes_do_not_reveal_is_caught_by_the_digest(tmp_path, m
 
     config = pendulum("td3")
     paused_and_moved(tmp_path, config)
-    make_env = train_module.make_env
-    monkeypatch.setattr(train_module, "make_env", lambda *a, **k: OneObservationOff(make_env(*a, **k)))
+    run_env = train_module.run_env
+    monkeypatch.setattr(train_module, "run_env", lambda *a, **k: OneObservationOff(run_env(*a, **k)))
     with pytest.raises(NoCheckpoint, match="matched every episode's log but not the packed buffer"):
         train(config, tmp_path)
     assert not checkpoint_files(tmp_path, config.run_id())

@@ -149,18 +149,18 @@ def test_lift_run_killed_halfway_resumes_to_the_uninterrupted_logs(tmp_path):
 
 
 class Recorder:
-    """Wraps make_env and ReplayBuffer.add to see exactly what the loop observes and stores."""
+    """Wraps run_env and ReplayBuffer.add to see exactly what the loop observes and stores."""
 
     def __init__(self, monkeypatch):
         import eecl_lite.train as train_module
-        from eecl_lite.envs import make_env
+        from eecl_lite.envs import run_env
         from eecl_lite.replay_buffer import ReplayBuffer
 
         self.observed, self.stored, self.envs = [], [], 0
         recorder = self
 
         def recording_env(*args, **kwargs):
-            env = make_env(*args, **kwargs)
+            env = run_env(*args, **kwargs)
             recorder.envs += 1
             if recorder.envs % 2 == 0:
                 return env  # the evaluation environment is not recorded
@@ -189,7 +189,7 @@ class Recorder:
             recorder.stored.append((np.array(state), float(reward), np.array(next_state), bool(terminated)))
             return add(buffer, state, action, reward, next_state, terminated)
 
-        monkeypatch.setattr(train_module, "make_env", recording_env)
+        monkeypatch.setattr(train_module, "run_env", recording_env)
         monkeypatch.setattr(ReplayBuffer, "add", rec_add)
 
 

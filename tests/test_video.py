@@ -29,6 +29,19 @@ def test_finished_lift_run_replays_its_final_evaluation_exactly_from_the_committ
     assert frame_strip(frames, n=4).shape == (64, 4 * 64, 3)
 
 
+def test_a_run_with_its_own_control_rate_replays_its_evaluation_at_that_rate(tmp_path):
+    """The video steps the run's own environment (controller, control rate, reward), not the defaults:
+    at 10 Hz instead of 20 the same policy scores another return."""
+    import pandas as pd
+
+    config = RunConfig(env="Lift", method="td3", total_steps=200, eval_every=200, eval_episodes=1, horizon=40,
+                       control_freq=10).replace(start_steps=100, hidden_sizes=(32, 32), batch_size=16)  # fmt: skip
+    folder = train(config, tmp_path)
+    _, ret = rollout_frames(folder, size=32, every=40)
+    logged = pd.read_csv(folder / "eval_episodes.csv", float_precision="round_trip").query("step == 200")["return"].iloc[0]
+    assert ret == logged
+
+
 def test_checkpoint_policy_replays_the_logged_evaluation_episode_exactly(tmp_path):
     """A policy saved from a checkpoint (the study's 200k milestone) renders the very episode the
     run evaluated: the same return, bit for bit, whatever thread count the caller uses."""
