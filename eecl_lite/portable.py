@@ -124,7 +124,7 @@ def torch_fingerprint(agent: Mapping[str, Any], config: RunConfig, buffer: Mappi
 
 def _machine() -> dict[str, Any]:
     """What, besides the record, decides the numbers a run continues with here."""
-    versions = rf.provenance()["versions"]
+    versions = rf.package_versions()  # not provenance(): that asks git, which a record does not depend on
     return {"cpu_type": rf.cpu_type(), "cpu_capability": torch.backends.cpu.get_cpu_capability(),
             "versions": {k: versions.get(k) for k in _PACKAGES}}  # fmt: skip
 

@@ -31,7 +31,7 @@ from typing import Any, BinaryIO
 __all__ = [
     "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "RESUME", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
-    "commit", "provenance", "cpu_type", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
+    "commit", "provenance", "package_versions", "cpu_type", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
 ]  # fmt: skip
 
 #: Bumped by hand exactly when the golden run's hashes change on purpose
@@ -150,19 +150,25 @@ def log_hashes(run_dir: Path) -> dict[str, str]:
 
 
 # -- provenance -------------------------------------------------------------------------------
-def provenance() -> dict[str, Any]:
-    """Package versions, machine, thread counts in effect and git commit: where a number came from."""
+def package_versions() -> dict[str, str | None]:
+    """The installed versions of eecl_lite and of what its numbers depend on (None: not installed)."""
     from importlib import metadata
 
-    import torch
-    from threadpoolctl import threadpool_info
-
-    versions = {}
+    versions: dict[str, str | None] = {}
     for pkg in ("eecl_lite", "torch", "numpy", "gymnasium", "robosuite", "mujoco", "scipy"):
         try:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             versions[pkg] = None
+    return versions
+
+
+def provenance() -> dict[str, Any]:
+    """Package versions, machine, thread counts in effect and git commit: where a number came from."""
+    import torch
+    from threadpoolctl import threadpool_info
+
+    versions = package_versions()
     root = Path(__file__).resolve().parent.parent
     commit_id = _git(root, "rev-parse", "HEAD")
     dirty = _git(root, "status", "--porcelain", "--untracked-files=no")

@@ -23,3 +23,42 @@ def checkpoint_files(store: "os.PathLike[str]", run_id: str) -> list:
     from eecl_lite.checkpoints import checkpoint_dir
 
     return sorted(checkpoint_dir(store, run_id).glob("checkpoint-*.pt"))
+
+
+class WallEnv:
+    """A point on a line, pushed by the action: the episode *terminates* when it reaches a wall
+    (|x| ≥ 0.5) and is *truncated* at 50 steps. Lift and Pendulum never terminate, so this is
+    the environment that shows what the loop does with a true terminal state."""
+
+    ID = "EeclLiteWall-v0"
+    HORIZON = 50
+
+    @classmethod
+    def register(cls) -> str:
+        import gymnasium as gym
+
+        if cls.ID not in gym.envs.registry:
+            gym.register(cls.ID, entry_point=_make_wall, max_episode_steps=cls.HORIZON)
+        return cls.ID
+
+
+def _make_wall():
+    import gymnasium as gym
+    import numpy as np
+
+    class Wall(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            self.x, self.v = float(self.np_random.uniform(-0.1, 0.1)), 0.0
+            return np.array([self.x, self.v], np.float32), {}
+
+        def step(self, action):
+            self.v = 0.1 * float(np.clip(action[0], -1.0, 1.0))
+            self.x += self.v
+            terminated = abs(self.x) >= 0.5
+            return np.array([self.x, self.v], np.float32), -abs(self.x), terminated, False, {}
+
+    return Wall()

@@ -16,7 +16,7 @@ from eecl_lite import train as train_module
 from eecl_lite.checkpoints import checkpoint_dir
 from eecl_lite.sweep import orphaned_at, pause, status
 from eecl_lite.train import NoCheckpoint, train
-from tests.conftest import checkpoint_files
+from tests.conftest import WallEnv, checkpoint_files
 
 LOGS = ("evals.csv", "episodes.csv", "eval_episodes.csv", "states.npy")
 
@@ -79,6 +79,18 @@ def test_pause_packs_every_paused_run_once(tmp_path, capsys):
     out = capsys.readouterr().out
     assert f"{a.run_id()}: portable checkpoint at step 400" in out and f"{b.run_id()}: portable checkpoint at step 600" in out
     assert portable.pack_store(tmp_path) == ([], [])  # already at those steps: nothing new to commit
+
+
+def test_a_run_whose_episodes_end_at_a_wall_resumes_from_its_portable_checkpoint_to_the_uninterrupted_logs(tmp_path):
+    """Episodes of every length, some ended by termination: the replay stores them as terminal too."""
+    config = pendulum(env=WallEnv.register(), total_steps=1600, eval_every=400)
+    reference = logs(train(config, tmp_path / "reference"))
+    store = tmp_path / "store"
+    train(config, store, stop_at=800)
+    written = portable.pack_store(store)[0]
+    assert len(written) == 1 and written[0][1] not in (800, 1000)  # mid-way, at an episode end off the 200-step grid
+    move_to_a_new_machine(store, config)
+    assert logs(train(config, store)) == reference
 
 
 def test_an_episode_the_environment_replays_differently_is_refused_and_nothing_is_written(tmp_path, monkeypatch):

@@ -13,7 +13,7 @@ import pytest
 
 from eecl_lite import RunConfig
 from eecl_lite.cli import config_to_argv
-from tests.conftest import checkpoint_files
+from tests.conftest import WallEnv, checkpoint_files
 from eecl_lite.train import EPISODE_COLUMNS, EVAL_COLUMNS, train
 
 
@@ -212,3 +212,21 @@ def test_stored_reward_is_env_reward_plus_the_bonus_of_the_right_state(tmp_path,
         assert stored_r == pytest.approx(r + sum(m.bonus(probe) for m in modules), abs=1e-5)
         assert not terminated  # Pendulum only truncates: the target must keep bootstrapping
     assert 0 < sum(m.n_novel for m in modules[:1]) < 400
+
+
+def test_a_wall_is_stored_as_a_terminal_state_and_a_time_limit_is_not(tmp_path):
+    """not_done is 0 exactly where the environment terminated (the target must not bootstrap past
+    a wall) and 1 at every time limit (running out of time is not a terminal state)."""
+    from eecl_lite.checkpoints import checkpoint_dir, load_latest
+
+    config = pendulum("eecl", env=WallEnv.register(), total_steps=1600, eval_every=800)
+    train(config, tmp_path, stop_at=1200)
+    state, _, _ = load_latest(checkpoint_dir(tmp_path, config.run_id()))
+    buffer = state["buffer"]
+    ends = np.cumsum([row["length"] for row in state["episodes"]]) - 1  # each episode's last transition
+    walls = np.abs(buffer["next_state"][ends, 0]) >= 0.5
+    assert walls.any() and not walls.all()  # both endings happened
+    assert all(row["length"] == WallEnv.HORIZON for row, wall in zip(state["episodes"], walls) if not wall)
+    not_done = buffer["not_done"][:, 0]
+    assert (not_done[ends[walls]] == 0).all() and (not_done[ends[~walls]] == 1).all()
+    assert int((not_done == 0).sum()) == int(walls.sum())  # and nowhere else
