@@ -23,7 +23,7 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 
 __all__ = ["run_dir", "config_columns", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
-           "load_results", "describe", "progress", "verify", "restarts", "trained_on"]  # fmt: skip
+           "load_results", "describe", "progress", "verify", "restarts", "rebuilds", "trained_on"]  # fmt: skip
 
 
 def run_dir(config: RunConfig, store: str | os.PathLike[str]) -> Path:
@@ -248,3 +248,21 @@ def restarts(store: str | os.PathLike[str]) -> pd.DataFrame:
                      "lost_hours": json.loads(cost.read_text())["wall_s"] / 3600 if cost.exists() else None})  # fmt: skip
     return pd.DataFrame(rows)
 
+
+
+def rebuilds(store: str | os.PathLike[str]) -> pd.DataFrame:
+    """Every sitting that began by rebuilding a run's checkpoint from its portable record
+    (``eecl_lite.portable``): the run, when, on which CPU type, the step rebuilt and the seconds it
+    took. The run's ``wall_s`` leaves these out (it counts training), so they are its other cost."""
+    rows = []
+    for folder in sorted(p for p in Path(store).iterdir() if p.is_dir()) if Path(store).is_dir() else []:
+        for name in (rf.RESULT, rf.PROGRESS):
+            try:
+                sittings = json.loads((folder / name).read_text()).get("sittings", [])
+            except (OSError, ValueError):
+                continue  # not written yet, or torn by a crash
+            rows += [{"run_id": folder.name, "started": s.get("started"), "cpu_type": rf.recorded_cpu_type(s),
+                      "step": s["rebuilt_from_portable_at"], "rebuild_s": s["rebuild_s"]}
+                     for s in sittings if "rebuilt_from_portable_at" in s]  # fmt: skip
+            break
+    return pd.DataFrame(rows, columns=["run_id", "started", "cpu_type", "step", "rebuild_s"])

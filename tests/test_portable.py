@@ -93,6 +93,21 @@ def test_a_run_whose_episodes_end_at_a_wall_resumes_from_its_portable_checkpoint
     assert logs(train(config, store)) == reference
 
 
+def test_the_store_lists_each_rebuild_with_its_step_and_time_and_none_for_a_run_resumed_here(tmp_path):
+    from eecl_lite.store import rebuilds
+
+    moved, stayed = pendulum(), pendulum("td3")
+    store = tmp_path / "store"
+    assert rebuilds(store).empty and rebuilds(tmp_path / "no store").empty
+    paused_and_moved(store, moved)
+    train(stayed, store, stop_at=600)
+    train(moved, store)
+    train(stayed, store)  # resumed from the checkpoint here: nothing rebuilt
+    rebuilt = rebuilds(store)
+    assert rebuilt["run_id"].tolist() == [moved.run_id()] and rebuilt["step"].tolist() == [600]
+    assert rebuilt["rebuild_s"].iloc[0] >= 0 and rebuilt["cpu_type"].iloc[0] == rf.cpu_type()
+
+
 def test_an_episode_the_environment_replays_differently_is_refused_and_nothing_is_written(tmp_path, monkeypatch):
     """Another machine's rounding: one reward a ulp off, with the actions unchanged."""
 
