@@ -88,7 +88,8 @@ def newest_td3_checkpoint() -> Path | None:
     from eecl_lite.checkpoints import checkpoint_dir, files
 
     store = REPO / "data" / "runs"
-    found = [(int(path.stem.removeprefix("checkpoint-")), path) for run in store.glob("Lift-td3-s*") for path in files(checkpoint_dir(store, run.name))]
+    found = [(int(path.stem.removeprefix("checkpoint-")), path)
+             for run in store.glob("Lift-td3-s*") for path in files(checkpoint_dir(store, run.name))]
     return max(found)[1] if found else None
 
 

@@ -75,6 +75,10 @@ def main(argv: list[str] | None = None) -> dict[str, object]:
     full_bytes = found[0].stat().st_size
     original = torch.load(found[0], weights_only=False, map_location="cpu")
     config, step = RunConfig.from_dict(original["meta"]["config"]), int(original["t"])
+    longest = max((int(row["length"]) for row in original["episodes"]), default=0)
+    if config.total_steps - step <= longest:  # the episode after the rebuild could finish the run and drop its checkpoints
+        raise SystemExit(f"{args.run} is at step {step:,} of {config.total_steps:,}, within one episode of its end: "
+                         "benchmark a run further from its end")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         store, ckpt_root = Path(tmp) / "store", Path(tmp) / "checkpoints"
         run_dir = store / args.run

@@ -1,6 +1,7 @@
 """Environments behind one Gymnasium API: robosuite Panda Lift, or any Gymnasium id.
 
-``make_env`` returns a ``gymnasium.Env`` whose ``step`` gives the 5-tuple
+``make_env`` returns a ``gymnasium.Env`` (``run_env(config)`` the one a run trains in, from every
+setting of its config) whose ``step`` gives the 5-tuple
 ``(obs, reward, terminated, truncated, info)``. For Lift the horizon is a ``TimeLimit``
 truncation (robosuite's own ``done`` at the horizon is switched off), so the learner never mistakes
 running out of time for a terminal state.
@@ -27,7 +28,8 @@ import numpy as np
 
 from eecl_lite.config import ENV_BACKENDS, OBSERVATION_SETS, ConfigError, RunConfig, check_env_id
 
-__all__ = ["make_env", "run_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout", "OBSERVATION_PARTS"]
+__all__ = ["make_env", "run_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout",
+           "OBSERVATION_PARTS"]  # fmt: skip
 
 #: The parts each observation set keeps, in robosuite's flat order (None: every enabled part).
 #: robosuite 1.4.0 (the authors' version; its robots/robot.py and single_arm.py) made
@@ -221,6 +223,8 @@ def run_env(config: RunConfig, render_size: int | None = None) -> gym.Env:
     """The environment run ``config`` trains and evaluates in: every setting of its own, so a
     replay of its policy (a video, a rebuilt checkpoint) steps the dynamics it was trained on."""
     if config.env != "Lift":
+        if render_size is not None:
+            raise ConfigError(f"render_size: only Lift runs render frames, not {config.env}")
         return make_env(config.env)
     return make_env(config.env, horizon=config.horizon, reward_shaping=config.reward_shaping, control_freq=config.control_freq,
                     controller=config.controller, render_size=render_size, seed=config.seed,

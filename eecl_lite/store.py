@@ -249,7 +249,6 @@ def restarts(store: str | os.PathLike[str]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-
 def rebuilds(store: str | os.PathLike[str]) -> pd.DataFrame:
     """Every sitting that began by rebuilding a run's checkpoint from its portable record
     (``eecl_lite.portable``): the run, when, on which CPU type, the step rebuilt and the seconds it

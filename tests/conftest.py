@@ -20,9 +20,10 @@ def _own_checkpoints(tmp_path: "os.PathLike[str]", monkeypatch: pytest.MonkeyPat
 
 
 def checkpoint_files(store: "os.PathLike[str]", run_id: str) -> list:
-    from eecl_lite.checkpoints import checkpoint_dir
+    """A run's checkpoint files, oldest (lowest step) first: checkpoint-1000 after checkpoint-800."""
+    from eecl_lite.checkpoints import checkpoint_dir, files
 
-    return sorted(checkpoint_dir(store, run_id).glob("checkpoint-*.pt"))
+    return files(checkpoint_dir(store, run_id))[::-1]
 
 
 class WallEnv:

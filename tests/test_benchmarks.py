@@ -66,4 +66,5 @@ def test_the_portable_checkpoint_benchmark_rebuilds_a_paused_run_to_the_same_che
 
 def test_the_portable_checkpoint_benchmark_names_a_run_with_no_checkpoint_here(tmp_path):
     with pytest.raises(SystemExit, match="no checkpoint of Lift-td3-s0-x"):
-        benchmark_script("portable_checkpoint").main(["--store", str(tmp_path), "--run", "Lift-td3-s0-x", "--out", str(tmp_path / "o.json")])
+        benchmark_script("portable_checkpoint").main(["--store", str(tmp_path), "--run", "Lift-td3-s0-x",
+                                                      "--out", str(tmp_path / "o.json")])

@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from eecl_lite import ConfigError, RunConfig
-from eecl_lite.envs import make_env
+from eecl_lite.envs import make_env, run_env
 from eecl_lite.train import train
 
 
@@ -112,3 +112,9 @@ def test_robosuite_1_4_0_observation_set_is_the_exact_subset_of_the_full_observa
         action = rng.uniform(-1, 1, 7).astype(np.float32)
         a, *_ = full.step(action)
         b, *_ = small.step(action)
+
+
+def test_a_run_env_asked_for_frames_of_a_gymnasium_run_says_only_lift_renders():
+    with pytest.raises(ConfigError, match="render_size: only Lift runs render frames, not Pendulum-v1"):
+        run_env(RunConfig(env="Pendulum-v1"), render_size=32)
+    assert run_env(RunConfig(env="Pendulum-v1")).spec.id == "Pendulum-v1"

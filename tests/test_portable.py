@@ -88,7 +88,7 @@ def test_a_run_whose_episodes_end_at_a_wall_resumes_from_its_portable_checkpoint
     store = tmp_path / "store"
     train(config, store, stop_at=800)
     written = portable.pack_store(store)[0]
-    assert len(written) == 1 and written[0][1] not in (800, 1000)  # mid-way, at an episode end off the 200-step grid
+    assert len(written) == 1 and written[0][1] % 200 != 0  # at an episode end off the 200-step grid
     move_to_a_new_machine(store, config)
     assert logs(train(config, store)) == reference
 
@@ -101,6 +101,7 @@ def test_the_store_lists_each_rebuild_with_its_step_and_time_and_none_for_a_run_
     assert rebuilds(store).empty and rebuilds(tmp_path / "no store").empty
     paused_and_moved(store, moved)
     train(stayed, store, stop_at=600)
+    portable.pack_store(store)  # a record at the step of the checkpoint here: that checkpoint is used
     train(moved, store)
     train(stayed, store)  # resumed from the checkpoint here: nothing rebuilt
     rebuilt = rebuilds(store)

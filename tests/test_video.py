@@ -30,8 +30,8 @@ def test_finished_lift_run_replays_its_final_evaluation_exactly_from_the_committ
 
 
 def test_a_run_with_its_own_control_rate_replays_its_evaluation_at_that_rate(tmp_path):
-    """The video steps the run's own environment (controller, control rate, reward), not the defaults:
-    at 10 Hz instead of 20 the same policy scores another return."""
+    """The video steps the run's own environment (controller, control rate, reward), not the defaults
+    (it once stepped this 10 Hz run at 20 Hz, and scored about twice the logged return)."""
     import pandas as pd
 
     config = RunConfig(env="Lift", method="td3", total_steps=200, eval_every=200, eval_episodes=1, horizon=40,
