@@ -34,12 +34,16 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
     import torch
 
     torch.set_num_threads(1)
-    from eecl_lite.envs import make_env
+    from eecl_lite import RunConfig
+    from eecl_lite.envs import run_env
     from eecl_lite.train import evaluate
 
-    env_kwargs = {"horizon": 200} if env_id == "Lift" else {}
+    config = RunConfig(env=env_id, method="td3", seed=seed, total_steps=steps, eval_every=eval_every,
+                       eval_episodes=eval_episodes, **({"horizon": 200} if env_id == "Lift" else {}))  # fmt: skip
+    config = config.replace(critic_weight_decay=0.0)
     rows: list[dict] = []
-    eval_env = make_env(env_id, **env_kwargs)
+    # Both sides step the run's own environment: on Lift its cube is drawn from the seed, not from seed 0.
+    eval_env = run_env(config)
     start = time.perf_counter()
 
     def record(step: int, actor) -> None:
@@ -50,13 +54,9 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
     if impl == "eecl_lite":
         import tempfile
 
-        from eecl_lite import RunConfig
         from eecl_lite.train import train
         import pandas as pd
 
-        config = RunConfig(env=env_id, method="td3", seed=seed, total_steps=steps, eval_every=eval_every,
-                           eval_episodes=eval_episodes, **({"horizon": 200} if env_id == "Lift" else {}))  # fmt: skip
-        config = config.replace(critic_weight_decay=0.0)
         with tempfile.TemporaryDirectory() as tmp:
             folder = train(config, tmp, progress=False)
             evals = pd.read_csv(folder / "evals.csv")
@@ -69,7 +69,7 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.noise import NormalActionNoise
 
-    env = make_env(env_id, **env_kwargs)
+    env = run_env(config)
     n_actions = env.action_space.shape[0]
     # SB3 adds action noise in its [-1, 1]-scaled action space, so sigma 0.1 there is 0.1 * half-range.
     model = SB3TD3(
