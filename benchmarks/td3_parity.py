@@ -42,15 +42,6 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
                        eval_episodes=eval_episodes, **({"horizon": 200} if env_id == "Lift" else {}))  # fmt: skip
     config = config.replace(critic_weight_decay=0.0)
     rows: list[dict] = []
-    # Both sides step the run's own environment: on Lift its cube is drawn from the seed, not from seed 0.
-    eval_env = run_env(config)
-    start = time.perf_counter()
-
-    def record(step: int, actor) -> None:
-        res, _ = evaluate(actor, eval_env, seed + 100, eval_episodes)
-        rows.append({"impl": impl, "env": env_id, "seed": seed, "step": step, "return_mean": res["return_mean"],
-                     "wall_s": time.perf_counter() - start})  # fmt: skip
-
     if impl == "eecl_lite":
         import tempfile
 
@@ -70,6 +61,16 @@ def run_one(job: tuple[str, str, int, int, int, int]) -> list[dict]:
     from stable_baselines3.common.noise import NormalActionNoise
 
     env = run_env(config)
+    # SB3's policy is evaluated as train() evaluates eecl_lite's: on a second copy of the run's own
+    # environment, over the same episode seeds (seed + 100).
+    eval_env = run_env(config)
+    start = time.perf_counter()
+
+    def record(step: int, actor) -> None:
+        res, _ = evaluate(actor, eval_env, seed + 100, eval_episodes)
+        rows.append({"impl": impl, "env": env_id, "seed": seed, "step": step, "return_mean": res["return_mean"],
+                     "wall_s": time.perf_counter() - start})  # fmt: skip
+
     n_actions = env.action_space.shape[0]
     # SB3 adds action noise in its [-1, 1]-scaled action space, so sigma 0.1 there is 0.1 * half-range.
     model = SB3TD3(

@@ -170,6 +170,17 @@ def load_episodes(configs: Iterable[RunConfig], store: str | os.PathLike[str], p
     return _load(configs, store, rf.EPISODES, partial)
 
 
+def _sittings(folder: Path) -> list[dict]:
+    """The sittings (one per process that trained the run) of its ``result.json``, else of its
+    ``progress.json``; none before it started."""
+    for name in (rf.RESULT, rf.PROGRESS):
+        try:
+            return list(json.loads((folder / name).read_text()).get("sittings", []))
+        except (OSError, ValueError):
+            continue  # not written yet, or torn by a crash (train resumes from the checkpoint)
+    return []
+
+
 def trained_on(config: RunConfig, store: str | os.PathLike[str]) -> str | None:
     """The CPU type that trained a run's current logs (``run_folder.cpu_type``'s form), or None
     before it started (or when its logs name none). Each process that trained it is a sitting
@@ -177,16 +188,13 @@ def trained_on(config: RunConfig, store: str | os.PathLike[str]) -> str | None:
     "A then B", since its logs are then bit-reproducible on none of them. Runs without sittings
     fall back to the provenance their ``config.json`` recorded at step 0."""
     folder = run_dir(config, store)
-    types: list[str] = []
-    for name in (rf.RESULT, rf.PROGRESS, rf.CONFIG):
+    types = list(dict.fromkeys(t for r in _sittings(folder) if (t := rf.recorded_cpu_type(r))))
+    if not types:
         try:
-            info = json.loads((folder / name).read_text())
+            provenance = json.loads((folder / rf.CONFIG).read_text()).get("provenance", {})
         except (OSError, ValueError):
-            continue  # not written yet, or torn by a crash (train resumes from the checkpoint)
-        records = info.get("sittings", []) if name != rf.CONFIG else [info.get("provenance", {})]
-        types = list(dict.fromkeys(t for r in records if (t := rf.recorded_cpu_type(r))))
-        if types:
-            break
+            provenance = {}
+        types = [t] if (t := rf.recorded_cpu_type(provenance)) else []
     return " then ".join(types) or None
 
 
@@ -255,13 +263,7 @@ def rebuilds(store: str | os.PathLike[str]) -> pd.DataFrame:
     took. The run's ``wall_s`` leaves these out (it counts training), so they are its other cost."""
     rows = []
     for folder in sorted(p for p in Path(store).iterdir() if p.is_dir()) if Path(store).is_dir() else []:
-        for name in (rf.RESULT, rf.PROGRESS):
-            try:
-                sittings = json.loads((folder / name).read_text()).get("sittings", [])
-            except (OSError, ValueError):
-                continue  # not written yet, or torn by a crash
-            rows += [{"run_id": folder.name, "started": s.get("started"), "cpu_type": rf.recorded_cpu_type(s),
-                      "step": s["rebuilt_from_portable_at"], "rebuild_s": s["rebuild_s"]}
-                     for s in sittings if "rebuilt_from_portable_at" in s]  # fmt: skip
-            break
+        rows += [{"run_id": folder.name, "started": s.get("started"), "cpu_type": rf.recorded_cpu_type(s),
+                  "step": s["rebuilt_from_portable_at"], "rebuild_s": s["rebuild_s"]}
+                 for s in _sittings(folder) if "rebuilt_from_portable_at" in s]  # fmt: skip
     return pd.DataFrame(rows, columns=["run_id", "started", "cpu_type", "step", "rebuild_s"])
