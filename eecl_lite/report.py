@@ -26,7 +26,8 @@ from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
            "paired_min_detectable_effect", "seeds_needed", "holm",
-           "holm_family", "PrimaryComparison", "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
+           "holm_family", "PrimaryComparison", "extension_comparison", "EXTENSION_WHAT",
+           "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
            "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
            "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table",
            "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source",
@@ -710,6 +711,34 @@ def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | 
     v = paired_verdict(a, b, min_seeds=PRIMARY_PAIRS)
     mde = min_detectable_effect(a.std(ddof=1), b.std(ddof=1), len(a), len(b))
     return PrimaryComparison(budget, seeds, a, b, v["diff"], v["ci_low"], v["ci_high"], probability_of_improvement(a, b), mde)
+
+
+#: How a page names amendment 2's second analysis (book/plan.md) beside the plan's verdict.
+EXTENSION_WHAT = "Extension (amendment 2, a second analysis; the verdict above is the plan's)"
+
+
+def extension_comparison(evals: pd.DataFrame, added: Sequence[Any], finished: int, budget: int, gate: str | None,
+                         first_budget: int, planned: str | None) -> str:
+    """Amendment 2's second analysis as every page states it (book/plan.md): the primary comparison
+    at ``budget`` on all the seed pairs, the plan's and those of the ``added`` runs (``evals`` holds
+    the evaluations of both). It is computed only once every added run has finished (``finished``
+    of them have): a fixed sample, with no running look. Where its direction differs from
+    ``planned``, the direction of the plan's verdict on its five pairs, the paragraph says so; the
+    plan's verdict stands. ``gate`` and ``first_budget`` are what ``PrimaryComparison.verdict`` takes."""
+    from eecl_lite.experiments import seed_list
+
+    seeds = seed_list(sorted({c.seed for c in added}))
+    if finished < len(added):
+        return (f"**Extension (amendment 2): not analysed yet.** {finished} of its {len(added)} runs ({seeds}) have finished; "
+                "it is computed once, when all have.")
+    result = primary_comparison(evals, budget)
+    if result is None or not {c.seed for c in added} <= set(result.seeds):
+        raise ValueError(f"extension_comparison: the evaluations at step {budget:,} lack a finished added run ({seeds})")
+    text = result.sentence(EXTENSION_WHAT, result.verdict(gate, first_budget))
+    if result.direction != planned:
+        text += (f" **The two analyses disagree:** the plan's five pairs say {planned or 'nothing yet'}, all "
+                 f"{len(result.seeds)} pairs say {result.direction}. The plan's verdict stands; the disagreement is part of the result.")
+    return text
 
 
 def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]], alpha: float = 0.05) -> pd.DataFrame:

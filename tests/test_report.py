@@ -507,3 +507,25 @@ def test_every_kind_of_run_has_its_own_colour():
     std = RunConfig(method="eecl").replace(standardize=True, threshold=2.4)
     assert run_color(std) == COLORS["eecl-std"] != run_color(RunConfig(method="eecl")) == COLORS["eecl"]
     assert run_color(std.replace(max_exploration_reward=0.25)) == COLORS["eecl-std"]  # an ablation keeps its kind's colour
+
+
+def test_the_extension_is_analysed_once_every_added_run_has_finished_and_says_where_it_disagrees():
+    from types import SimpleNamespace
+
+    from eecl_lite.report import EXTENSION_WHAT, extension_comparison, primary_comparison
+
+    td3 = {s: 10.0 * (s + 1) for s in range(10)}
+    added = [SimpleNamespace(method=m, seed=s) for s in range(5, 10) for m in ("td3", "eecl")]
+    better = _evals({"td3": td3, "eecl": {s: v + 10 + s for s, v in td3.items()}})
+    waiting = extension_comparison(better, added, 9, 500, "passed", 200, "inconclusive")
+    assert waiting.startswith("**Extension (amendment 2): not analysed yet.** 9 of its 10 runs (seeds 5-9) have finished")
+    assert "IQM" not in waiting  # no running look: no number before the last added run has finished
+    agreed = extension_comparison(better, added, 10, 500, "passed", 200, "EECL helps")
+    assert agreed == primary_comparison(better, 500).sentence(EXTENSION_WHAT, "EECL helps") and "on 10 paired seeds" in agreed
+    assert "disagree" not in agreed
+    disagreed = extension_comparison(better, added, 10, 500, "passed", 200, "inconclusive")
+    assert disagreed.endswith("**The two analyses disagree:** the plan's five pairs say inconclusive, all 10 pairs say EECL helps. "
+                              "The plan's verdict stands; the disagreement is part of the result.")
+    plan_only = _evals({"td3": {s: td3[s] for s in range(5)}, "eecl": {s: td3[s] + 10 for s in range(5)}})
+    with pytest.raises(ValueError, match=r"lack a finished added run \(seeds 5-9\)"):
+        extension_comparison(plan_only, added, 10, 500, "passed", 200, "EECL helps")
