@@ -205,7 +205,7 @@ def make_env(
         control_freq=control_freq,
         horizon=horizon,
         ignore_done=True,  # the TimeLimit below truncates instead
-        hard_reset=False,  # ~100x faster resets, and offscreen frames stay correct
+        hard_reset=False,  # a reset keeps the model instead of rebuilding it, and offscreen frames stay correct
         camera_names="frontview",
         camera_heights=render_size or 256,
         camera_widths=render_size or 256,

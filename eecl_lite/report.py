@@ -26,7 +26,7 @@ from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
            "paired_min_detectable_effect", "seeds_needed", "holm",
-           "holm_family", "PrimaryComparison", "extension_comparison", "EXTENSION_WHAT",
+           "holm_family", "PrimaryComparison", "DIRECTION", "extension_comparison", "EXTENSION_WHAT",
            "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
            "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
            "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table",
@@ -591,21 +591,28 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     return {**d, "iqm_a": iqm(a), "iqm_b": iqm(b), "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
 
 
-def few_pairs_caution(a: Sequence[float], b: Sequence[float]) -> str:
-    """Why a paired bootstrap interval on two or three seed pairs can exclude zero while a paired
-    t-test finds little: the IQM of three or fewer values trims none, so every resample's
-    difference is a mean of the paired differences b - a and the interval cannot leave their
-    range. It excludes zero whenever every pair moved the same way, which two methods that train
-    alike do with probability 2 · 0.5^n. A sentence for a page where that is the case, else ""."""
+def few_pairs_caution(a: Sequence[float], b: Sequence[float], alpha: float = 0.05, fmt: str = "+.1f") -> str:
+    """Why a paired bootstrap interval on few seed pairs can exclude zero while saying little.
+    When every pair moved the same way, so does every resample of them (each order statistic of
+    b stays on the same side of a's), and the interval excludes zero whatever the sizes. Two
+    methods that train alike do that with probability 2 · 0.5^n, which stays at or above
+    ``alpha`` = 0.05 up to five pairs: an exact sign test on so few pairs cannot reach 5%. On two
+    or three pairs the IQM trims none, so the interval also stays within the differences' range.
+    A sentence for a page where that is the case, else ""; ``fmt`` formats the differences."""
     a, b = _finite_pairs(a, b)
     d = b - a
     n = len(d)
-    if not 2 <= n <= 3 or not (np.all(d > 0) or np.all(d < 0)):
+    chance = 2 * 0.5**n
+    if n < 2 or chance < alpha or not (np.all(d > 0) or np.all(d < 0)):
         return ""
-    listed = ", ".join(f"{x:+.1f}" for x in d)
-    return (f"With {n} pairs the bootstrap can only average their {n} paired differences ({listed}), so its interval "
-            f"lies within their range and excludes zero because every pair moved the same way; two methods that "
-            f"train alike would do that in {2 * 0.5**n:.0%} of such experiments.")
+    listed = ", ".join(f"{x:{fmt}}" for x in d)
+    if n <= 3:
+        return (f"With {n} pairs the bootstrap can only average their {n} paired differences ({listed}), so its interval "
+                f"lies within their range and excludes zero because every pair moved the same way; two methods that "
+                f"train alike would do that in {chance:.0%} of such experiments.")
+    return (f"All {n} pairs moved the same way ({listed}), so every bootstrap resample of them does too and the interval "
+            f"excludes zero whatever their sizes; two methods that train alike would do that in {chance:.0%} of such "
+            f"experiments, and an exact sign test on {n} pairs cannot reach 5%.")
 
 
 #: The plan's primary comparison needs this many seed pairs for a verdict (book/plan.md).
@@ -639,12 +646,19 @@ class Verdict:
         return self.text
 
 
+#: The primary comparison's direction for each side of zero its interval lies on (``interval_side``).
+DIRECTION = {"better": "EECL helps", "worse": "EECL hurts", "inconclusive": "inconclusive"}
+
+
 @dataclass(frozen=True)
 class PrimaryComparison:
     """The plan's primary comparison at one budget: TD3 (``td3``) against the paper's TD3+EECL
     (``eecl``), mean evaluation return there on the ``seeds`` both reached, in seed order; the
     paired IQM difference (TD3+EECL minus TD3) with its paired stratified bootstrap interval, the
-    probability of improvement, and the smallest difference of means these seeds can detect."""
+    probability of improvement, and the smallest difference of means these seeds can detect.
+    ``unpaired`` is the interval with runs resampled within each method instead: the plan's text
+    names both ("paired by seed wherever two methods share seeds", "runs resampled within each
+    method"), the verdict uses the pairs, and the page states the other beside it."""
 
     budget: int
     seeds: tuple[int, ...]
@@ -655,11 +669,12 @@ class PrimaryComparison:
     ci_high: float
     p_improvement: float
     mde: float
+    unpaired: tuple[float, float] = (np.nan, np.nan)
 
     @property
     def direction(self) -> str:
         """"EECL helps" or "EECL hurts" only when the interval excludes zero, else "inconclusive"."""
-        return {"better": "EECL helps", "worse": "EECL hurts", "inconclusive": "inconclusive"}[interval_side(self.ci_low, self.ci_high)]
+        return DIRECTION[interval_side(self.ci_low, self.ci_high)]
 
     def verdict(self, gate: str | None, first_budget: int) -> Verdict:
         """The plan's verdict at this budget, given the learning gate's verdict there (None: an
@@ -679,17 +694,26 @@ class PrimaryComparison:
                      "undecided": [f"the learning gate at {self.budget:,} steps is not decided yet"]}.get(gate, []))  # fmt: skip
         return Verdict(None, "", f"No verdict yet ({'; '.join(reasons)}); what the data say so far")
 
+    def _unpaired_reading(self) -> str:
+        """Nothing where the unpaired interval gives the verdict's direction, else which it gives."""
+        other = DIRECTION[interval_side(*self.unpaired)]
+        return "" if other == self.direction else f", which would read {other}"
+
     def sentence(self, what: str, verdict: Verdict | str) -> str:
         """The comparison in one paragraph, opening with ``what`` and ``verdict`` in bold."""
         text = (f"**{what}, {self.budget:,} steps. {verdict}** on {len(self.seeds)} paired seeds: IQM TD3 {iqm(self.td3):.1f}, "
                 f"TD3+EECL {iqm(self.eecl):.1f}, difference {self.diff:+.1f} (95% paired stratified bootstrap CI "
-                f"[{self.ci_low:.1f}, {self.ci_high:.1f}]); P(TD3+EECL > TD3) = {self.p_improvement:.2f} (rliable's definition: a "
-                f"TD3+EECL run against a TD3 run, over all {len(self.td3) * len(self.eecl)} pairings; on the same seed TD3+EECL "
-                f"scores higher in {int(np.sum(self.eecl > self.td3))} of {len(self.seeds)}). With the two methods' seed-to-seed "
+                f"[{self.ci_low:.1f}, {self.ci_high:.1f}]; resampling runs within each method, unpaired, it is "
+                f"[{self.unpaired[0]:.1f}, {self.unpaired[1]:.1f}]{self._unpaired_reading()}); "
+                f"P(TD3+EECL > TD3) = {self.p_improvement:.2f} (rliable's definition: a TD3+EECL run against a TD3 run, over all "
+                f"{len(self.td3) * len(self.eecl)} pairings; on the same seed TD3+EECL scores higher in "
+                f"{int(np.sum(self.eecl > self.td3))} of {len(self.seeds)}). With the two methods' seed-to-seed "
                 f"spreads and this seed count the smallest detectable difference of means (α = 0.05, power 0.8) is {self.mde:.1f} "
                 "by the normal approximation the plan's seed rule uses; a t-test on this few seeds needs a larger one.")
         if len(self.seeds) < PRIMARY_PAIRS:
             text += f" With {len(self.seeds)} seed pairs the bootstrap interval is little more than the spread of the paired differences."
+        if self.direction != "inconclusive" and (caution := few_pairs_caution(self.td3, self.eecl)):
+            text += f" {caution}"
         if self.budget in SAC_ANCHOR:
             text += (f" For scale, robosuite's SAC benchmark averages {SAC_ANCHOR[self.budget]:.0f} at {self.budget:,} steps "
                      "(5 seeds, its own runs, not this project's).")
@@ -710,35 +734,44 @@ def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | 
     a, b = by["td3"].loc[list(seeds)].to_numpy(float), by["eecl"].loc[list(seeds)].to_numpy(float)
     v = paired_verdict(a, b, min_seeds=PRIMARY_PAIRS)
     mde = min_detectable_effect(a.std(ddof=1), b.std(ddof=1), len(a), len(b))
-    return PrimaryComparison(budget, seeds, a, b, v["diff"], v["ci_low"], v["ci_high"], probability_of_improvement(a, b), mde)
+    u = iqm_difference(a, b)  # the same seeds, resampled within each method
+    return PrimaryComparison(budget, seeds, a, b, v["diff"], v["ci_low"], v["ci_high"], probability_of_improvement(a, b), mde,
+                             (u["ci_low"], u["ci_high"]))
 
 
 #: How a page names amendment 2's second analysis (book/plan.md) beside the plan's verdict.
 EXTENSION_WHAT = "Extension (amendment 2, a second analysis; the verdict above is the plan's)"
 
 
-def extension_comparison(evals: pd.DataFrame, added: Sequence[Any], finished: int, budget: int, gate: str | None,
-                         first_budget: int, planned: str | None) -> str:
+def extension_comparison(evals: pd.DataFrame, added: Sequence[Any], finished: Sequence[Any], failed: Sequence[Any], budget: int,
+                         gate: str | None, first_budget: int, planned: str | None) -> tuple[str, str | None]:
     """Amendment 2's second analysis as every page states it (book/plan.md): the primary comparison
     at ``budget`` on all the seed pairs, the plan's and those of the ``added`` runs (``evals`` holds
-    the evaluations of both). It is computed only once every added run has finished (``finished``
-    of them have): a fixed sample, with no running look. Where its direction differs from
-    ``planned``, the direction of the plan's verdict on its five pairs, the paragraph says so; the
-    plan's verdict stands. ``gate`` and ``first_budget`` are what ``PrimaryComparison.verdict`` takes."""
+    the evaluations of both). It is computed only once every added run has ended, ``finished`` or
+    ``failed``: a fixed sample, with no running look; a failed run's seed pairs with nothing. Where
+    its direction differs from ``planned``, the direction of the plan's verdict on its five pairs,
+    the paragraph says so; the plan's verdict stands. ``gate`` and ``first_budget`` are what
+    ``PrimaryComparison.verdict`` takes. Returns the paragraph and its direction (None before it
+    is computed)."""
     from eecl_lite.experiments import seed_list
 
     seeds = seed_list(sorted({c.seed for c in added}))
-    if finished < len(added):
-        return (f"**Extension (amendment 2): not analysed yet.** {finished} of its {len(added)} runs ({seeds}) have finished; "
-                "it is computed once, when all have.")
+    lost = f"; {len(failed)} failed ({', '.join(c.run_id() for c in failed)})" if failed else ""
+    if len(finished) + len(failed) < len(added):
+        return (f"**Extension (amendment 2): not analysed yet.** {len(finished)} of its {len(added)} runs ({seeds}) have finished{lost}; "
+                "it is computed once, when all have ended."), None
+    expected = {c.seed for c in finished if c.method == "td3"} & {c.seed for c in finished if c.method == "eecl"}
     result = primary_comparison(evals, budget)
-    if result is None or not {c.seed for c in added} <= set(result.seeds):
+    if result is None or not expected <= set(result.seeds):
         raise ValueError(f"extension_comparison: the evaluations at step {budget:,} lack a finished added run ({seeds})")
     text = result.sentence(EXTENSION_WHAT, result.verdict(gate, first_budget))
+    if failed:
+        text += (f" {len(failed)} of the {len(added)} added runs failed, so {'its seed is' if len(failed) == 1 else 'their seeds are'} "
+                 f"left unpaired: {', '.join(c.run_id() for c in failed)}.")
     if result.direction != planned:
         text += (f" **The two analyses disagree:** the plan's five pairs say {planned or 'nothing yet'}, all "
                  f"{len(result.seeds)} pairs say {result.direction}. The plan's verdict stands; the disagreement is part of the result.")
-    return text
+    return text, result.direction
 
 
 def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]], alpha: float = 0.05) -> pd.DataFrame:

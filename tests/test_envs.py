@@ -118,3 +118,16 @@ def test_a_run_env_asked_for_frames_of_a_gymnasium_run_says_only_lift_renders():
     with pytest.raises(ConfigError, match="render_size: only Lift runs render frames, not Pendulum-v1"):
         run_env(RunConfig(env="Pendulum-v1"), render_size=32)
     assert run_env(RunConfig(env="Pendulum-v1")).spec.id == "Pendulum-v1"
+
+
+def test_the_authors_joint_velocity_arm_controller_fails_at_construction_in_robosuite_1_5_2():
+    """Chapter 8 (difference 10) says the authors' controller cannot be built on this robosuite;
+    should a release fix that, this fails and the row must say so."""
+    import robosuite as suite
+    from robosuite.controllers import load_composite_controller_config
+
+    config = load_composite_controller_config(controller="BASIC", robot="Panda")
+    config["body_parts"]["right"] = {**config["body_parts"]["right"], "type": "JOINT_VELOCITY"}
+    with pytest.raises(AttributeError, match="torque_compensation"):
+        suite.make("Lift", robots="Panda", controller_configs=config, has_renderer=False, has_offscreen_renderer=False,
+                   use_camera_obs=False, hard_reset=False)

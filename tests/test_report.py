@@ -291,8 +291,21 @@ def test_few_pairs_caution_speaks_exactly_when_the_bootstrap_interval_is_the_ran
     assert few_pairs_caution([1.0, 2.0, 3.0], [2.0, 3.0, 2.5]) == ""  # three pairs, one against the others
     assert few_pairs_caution([1.0, 2.0], [1.0, 3.0]) == ""  # a pair that did not move
     assert few_pairs_caution([1.0], [2.0]) == ""  # one pair: no interval to explain
-    assert few_pairs_caution([1.0, 2.0, 3.0, 4.0], [2.0, 3.0, 4.0, 5.0]) == ""  # four pairs: the IQM trims, the range bound is gone
+    assert few_pairs_caution([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]) == ""  # six pairs: a sign test reaches 3%
     assert few_pairs_caution([1.0, np.nan, 2.0], [2.0, 5.0, 3.0]).startswith("With 2 pairs")  # a missing score is no pair
+
+
+def test_five_pairs_that_all_moved_one_way_clear_zero_whatever_their_sizes_and_the_caution_says_so():
+    from eecl_lite.report import few_pairs_caution, paired_verdict
+
+    td3 = [100.0, 300.0, 50.0, 250.0, 120.0]
+    for shift in ([-1.0, -0.5, -2.0, -0.1, -0.3], [-90.0, -250.0, -1.0, -200.0, -60.0]):  # tiny or large, all one way
+        eecl = list(np.add(td3, shift))
+        assert paired_verdict(td3, eecl)["ci_high"] < 0  # every resample is negative: the interval clears zero
+        caution = few_pairs_caution(td3, eecl)
+        assert caution.startswith("All 5 pairs moved the same way") and "6% of such experiments" in caution
+    assert few_pairs_caution(td3[:4], list(np.add(td3[:4], 1.0))).startswith("All 4 pairs")  # 12%: still cannot reach 5%
+    assert few_pairs_caution(td3, [99.0, 290.0, 51.0, 240.0, 110.0]) == ""  # one pair rose: no caution
 
 
 def test_a_verdict_in_a_family_of_tests_decides_on_holms_adjusted_p():
@@ -509,23 +522,44 @@ def test_every_kind_of_run_has_its_own_colour():
     assert run_color(std.replace(max_exploration_reward=0.25)) == COLORS["eecl-std"]  # an ablation keeps its kind's colour
 
 
-def test_the_extension_is_analysed_once_every_added_run_has_finished_and_says_where_it_disagrees():
+def test_the_extension_is_analysed_once_every_added_run_has_ended_and_says_where_it_disagrees():
     from types import SimpleNamespace
 
     from eecl_lite.report import EXTENSION_WHAT, extension_comparison, primary_comparison
 
     td3 = {s: 10.0 * (s + 1) for s in range(10)}
-    added = [SimpleNamespace(method=m, seed=s) for s in range(5, 10) for m in ("td3", "eecl")]
+    added = [SimpleNamespace(method=m, seed=s, run_id=lambda m=m, s=s: f"Lift-{m}-s{s}") for s in range(5, 10) for m in ("td3", "eecl")]
     better = _evals({"td3": td3, "eecl": {s: v + 10 + s for s, v in td3.items()}})
-    waiting = extension_comparison(better, added, 9, 500, "passed", 200, "inconclusive")
-    assert waiting.startswith("**Extension (amendment 2): not analysed yet.** 9 of its 10 runs (seeds 5-9) have finished")
-    assert "IQM" not in waiting  # no running look: no number before the last added run has finished
-    agreed = extension_comparison(better, added, 10, 500, "passed", 200, "EECL helps")
+    waiting, direction = extension_comparison(better, added, added[:9], [], 500, "passed", 200, "inconclusive")
+    assert waiting.startswith("**Extension (amendment 2): not analysed yet.** 9 of its 10 runs (seeds 5-9) have finished;")
+    assert "IQM" not in waiting and direction is None  # no running look: no number before the last added run has ended
+    agreed, direction = extension_comparison(better, added, added, [], 500, "passed", 200, "EECL helps")
     assert agreed == primary_comparison(better, 500).sentence(EXTENSION_WHAT, "EECL helps") and "on 10 paired seeds" in agreed
-    assert "disagree" not in agreed
-    disagreed = extension_comparison(better, added, 10, 500, "passed", 200, "inconclusive")
+    assert "disagree" not in agreed and direction == "EECL helps"
+    assert "moved the same way" not in agreed  # ten pairs one way happen by chance in 0.2%: no caution
+    disagreed, _ = extension_comparison(better, added, added, [], 500, "passed", 200, "inconclusive")
     assert disagreed.endswith("**The two analyses disagree:** the plan's five pairs say inconclusive, all 10 pairs say EECL helps. "
                               "The plan's verdict stands; the disagreement is part of the result.")
+    # a failed run ends the wait too; its seed pairs with nothing and the paragraph names it
+    no_s9 = better[~((better["method"] == "eecl") & (better["seed"] == 9))]
+    with_failure, _ = extension_comparison(no_s9, added, added[:9], added[9:], 500, "passed", 200, "EECL helps")
+    assert "on 9 paired seeds" in with_failure
+    assert "1 of the 10 added runs failed, so its seed is left unpaired: Lift-eecl-s9." in with_failure
     plan_only = _evals({"td3": {s: td3[s] for s in range(5)}, "eecl": {s: td3[s] + 10 for s in range(5)}})
     with pytest.raises(ValueError, match=r"lack a finished added run \(seeds 5-9\)"):
-        extension_comparison(plan_only, added, 10, 500, "passed", 200, "EECL helps")
+        extension_comparison(plan_only, added, added, [], 500, "passed", 200, "EECL helps")
+
+
+def test_the_primary_comparison_states_the_unpaired_interval_beside_the_paired_one_and_when_it_reads_otherwise():
+    from eecl_lite.report import few_pairs_caution, iqm_difference, primary_comparison
+
+    td3 = {0: 10.0, 1: 200.0, 2: 30.0, 3: 400.0, 4: 50.0}  # a wide seed-to-seed spread that pairing removes
+    eecl = {s: v + 20 + s for s, v in td3.items()}
+    result = primary_comparison(_evals({"td3": td3, "eecl": eecl}), 500)
+    u = iqm_difference(list(td3.values()), list(eecl.values()))
+    assert result.unpaired == (u["ci_low"], u["ci_high"]) and result.unpaired[0] < 0 < result.ci_low
+    said = result.sentence("x", "y")
+    assert f"unpaired, it is [{u['ci_low']:.1f}, {u['ci_high']:.1f}], which would read inconclusive)" in said
+    assert said.endswith(" " + few_pairs_caution(list(td3.values()), list(eecl.values())))  # every pair rose: said beside it
+    same = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 150.0, 2: 35.0, 3: 420.0, 4: 40.0}}), 500)
+    assert same.direction == "inconclusive" and "which would read" not in same.sentence("x", "y")
