@@ -51,11 +51,12 @@ def held_success(eval_episodes: pd.DataFrame, steps: int = HELD_STEPS) -> pd.Dat
     return g.groupby(keys, dropna=False)[["held", "raw"]].mean().reset_index()
 
 
-def per_run(evals: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
+def per_run(evals: pd.DataFrame, by: Sequence[str], eval_episodes: pd.DataFrame | None = None) -> pd.DataFrame:
     """One row per run: ``final`` (last evaluation's mean return), ``auc`` (the plan's area under
     the curve: the mean over the evaluations after step 0, whose untrained policy says nothing
     about learning) and ``final_raw_success`` (the last evaluation's share of episodes that met
-    robosuite's raw any-step criterion once; the plan's held measure is ``held_success``)."""
+    robosuite's raw any-step criterion once). Given the runs' ``eval_episodes``, also
+    ``final_held_success``: the plan's held measure (``held_success``) at that same evaluation."""
     keys = [*by, "seed"]
     last_step = evals.groupby(keys)["step"].transform("max")
     final = evals[evals["step"] == last_step].set_index(keys)
@@ -64,6 +65,9 @@ def per_run(evals: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
         "final_raw_success": final["success_rate"],
         "auc": evals[evals["step"] > 0].groupby(keys)["return_mean"].mean(),
     })  # fmt: skip
+    if eval_episodes is not None:
+        held = held_success(eval_episodes).merge(final[["step"]].reset_index(), on=[*keys, "step"])  # at each run's last evaluation
+        out["final_held_success"] = held.set_index(keys)["held"]
     return out.reset_index()
 
 
@@ -155,7 +159,8 @@ def common_steps(frame: pd.DataFrame, group: str = "method", unit: str = "seed")
 
 
 def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
-    """Mean, standard deviation and number of seeds of each metric, per configuration."""
+    """Mean, standard deviation and number of seeds of each metric, per configuration (the held
+    success beside the raw one where ``per_run`` had the evaluation episodes)."""
     agg = runs.groupby(list(by)).agg(
         seeds=("seed", "count"),
         final_mean=("final", "mean"),
@@ -163,6 +168,7 @@ def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
         auc_mean=("auc", "mean"),
         auc_std=("auc", "std"),
         raw_success_mean=("final_raw_success", "mean"),
+        **({"held_success_mean": ("final_held_success", "mean")} if "final_held_success" in runs else {}),
     )
     return agg.round(2)
 
@@ -398,7 +404,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     given; ``defined``: as in ``knob_runs`` (decided here once otherwise)."""
     from eecl_lite.config import EECLConfig
     from eecl_lite.experiments import STORES, budget, defined_runs
-    from eecl_lite.store import load_episodes, load_evals
+    from eecl_lite.store import load_episodes, load_eval_episodes, load_evals
 
     store, steps = store or STORES[profile], budget(profile)
     if profile.startswith("study") and defined is None:  # the gates, decided once for the runs and the tests
@@ -413,7 +419,9 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     if profile.startswith("study"):  # a run still short of the budget has no score there yet
         evals, td3_evals = (df[df.groupby("run_id")["step"].transform("max") == steps] for df in (evals, td3_evals))
         episodes = episodes[episodes["run_id"].isin(set(evals["run_id"]))]
-    runs, td3_runs = per_run(evals, [knob]), per_run(td3_evals, [])
+    scored = [c for c in eecl if c.run_id() in set(evals["run_id"])]  # the runs with a score, for their held success
+    held = load_eval_episodes(scored, store, partial=True) if scored else None
+    runs, td3_runs = per_run(evals, [knob], held), per_run(td3_evals, [])
     paper_value = getattr(EECLConfig(), knob)
     if profile.startswith("study"):
         family = ablation_family(profile, store, defined)

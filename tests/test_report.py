@@ -116,6 +116,23 @@ def test_area_under_the_curve_leaves_out_the_untrained_step_zero():
     assert row["auc"] == 2.0 and row["final"] == 3.0
 
 
+def test_each_runs_held_success_is_read_at_its_own_last_evaluation_beside_the_raw_count():
+    from eecl_lite.report import per_run, summary_table
+
+    evals = pd.DataFrame({"method": "td3", "seed": [0, 0, 1, 1], "step": [100, 200, 100, 200], "return_mean": 1.0,
+                          "success_rate": [0.0, 1.0, 0.0, 0.5]})  # fmt: skip
+    # seed 0's last evaluation: one episode held the cube 25 steps, one only knocked it (3); seed 1's: a knock and nothing
+    episodes = pd.DataFrame({"method": "td3", "seed": [0, 0, 0, 0, 1, 1], "step": [100, 100, 200, 200, 200, 200], "episode": [0, 1] * 3,
+                             "return": 1.0, "length": 500, "success_steps": [30, 0, 25, 3, 2, 0],
+                             "longest_success": [30, 0, 25, 3, 2, 0]})  # fmt: skip
+    runs = per_run(evals, ["method"], episodes).set_index("seed")
+    assert runs.loc[0, "final_held_success"] == 0.5 and runs.loc[1, "final_held_success"] == 0.0  # not step 100's 50%
+    assert runs.loc[0, "final_raw_success"] == 1.0 and runs.loc[1, "final_raw_success"] == 0.5  # a knock counts there
+    table = summary_table(runs.reset_index(), ["method"])
+    assert table.loc["td3", "held_success_mean"] == 0.25 and table.loc["td3", "raw_success_mean"] == 0.75
+    assert "held_success_mean" not in summary_table(per_run(evals, ["method"]), ["method"])  # no episodes, no held column
+
+
 def test_steps_to_a_level_is_the_first_evaluation_reaching_it_or_censored():
     from eecl_lite.report import steps_to
 
