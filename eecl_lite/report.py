@@ -28,7 +28,7 @@ __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_p
            "paired_min_detectable_effect", "seeds_needed", "holm",
            "holm_family", "PrimaryComparison", "DIRECTION", "extension_comparison", "EXTENSION_WHAT",
            "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
-           "PRIMARY_PAIRS", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
+           "PRIMARY_PAIRS", "NOVEL_EVERYWHERE", "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
            "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table",
            "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source",
            "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "knob_text", "tests_text", "run_label", "LABELS",
@@ -404,7 +404,8 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     given; ``defined``: as in ``knob_runs`` (decided here once otherwise)."""
     from eecl_lite.config import EECLConfig
     from eecl_lite.experiments import STORES, budget, defined_runs
-    from eecl_lite.store import load_episodes, load_eval_episodes, load_evals
+    from eecl_lite import run_folder as rf
+    from eecl_lite.store import load_episodes, load_eval_episodes, load_evals, run_dir
 
     store, steps = store or STORES[profile], budget(profile)
     if profile.startswith("study") and defined is None:  # the gates, decided once for the runs and the tests
@@ -419,7 +420,8 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     if profile.startswith("study"):  # a run still short of the budget has no score there yet
         evals, td3_evals = (df[df.groupby("run_id")["step"].transform("max") == steps] for df in (evals, td3_evals))
         episodes = episodes[episodes["run_id"].isin(set(evals["run_id"]))]
-    scored = [c for c in eecl if c.run_id() in set(evals["run_id"])]  # the runs with a score, for their held success
+    # the runs with a score that logged their evaluation episodes (older quick-profile runs did not): their held success
+    scored = [c for c in eecl if c.run_id() in set(evals["run_id"]) and (run_dir(c, store) / rf.EVAL_EPISODES).exists()]
     held = load_eval_episodes(scored, store, partial=True) if scored else None
     runs, td3_runs = per_run(evals, [knob], held), per_run(td3_evals, [])
     paper_value = getattr(EECLConfig(), knob)
@@ -604,7 +606,7 @@ def few_pairs_caution(a: Sequence[float], b: Sequence[float], alpha: float = 0.0
     When every pair moved the same way, so does every resample of them (each order statistic of
     b stays on the same side of a's), and the interval excludes zero whatever the sizes. Two
     methods that train alike do that with probability 2 · 0.5^n, which stays at or above
-    ``alpha`` = 0.05 up to five pairs: an exact sign test on so few pairs cannot reach 5%. On two
+    ``alpha`` (0.05: up to five pairs), so an exact sign test on so few pairs cannot reach it. On two
     or three pairs the IQM trims none, so the interval also stays within the differences' range.
     A sentence for a page where that is the case, else ""; ``fmt`` formats the differences."""
     a, b = _finite_pairs(a, b)
@@ -620,8 +622,12 @@ def few_pairs_caution(a: Sequence[float], b: Sequence[float], alpha: float = 0.0
                 f"train alike would do that in {chance:.0%} of such experiments.")
     return (f"All {n} pairs moved the same way ({listed}), so every bootstrap resample of them does too and the interval "
             f"excludes zero whatever their sizes; two methods that train alike would do that in {chance:.0%} of such "
-            f"experiments, and an exact sign test on {n} pairs cannot reach 5%.")
+            f"experiments, and an exact sign test on {n} pairs cannot reach {alpha:.0%}.")
 
+
+#: A novelty test that finds more than this share of states novel selects nothing: its bonus acts
+#: as a reward offset that decays with time, not as a signal about novelty (chapters 3, 4 and the ablations).
+NOVEL_EVERYWHERE = 0.9
 
 #: The plan's primary comparison needs this many seed pairs for a verdict (book/plan.md).
 PRIMARY_PAIRS = 5
@@ -677,7 +683,7 @@ class PrimaryComparison:
     ci_high: float
     p_improvement: float
     mde: float
-    unpaired: tuple[float, float] = (np.nan, np.nan)
+    unpaired: tuple[float, float]
 
     @property
     def direction(self) -> str:
@@ -757,7 +763,7 @@ def extension_comparison(evals: pd.DataFrame, added: Sequence[Any], finished: Se
     at ``budget`` on all the seed pairs, the plan's and those of the ``added`` runs (``evals`` holds
     the evaluations of both). It is computed only once every added run has ended, ``finished`` or
     ``failed``: a fixed sample, with no running look; a failed run's seed pairs with nothing. Where
-    its direction differs from ``planned``, the direction of the plan's verdict on its five pairs,
+    its direction differs from ``planned``, the direction of the plan's verdict on its pairs,
     the paragraph says so; the plan's verdict stands. ``gate`` and ``first_budget`` are what
     ``PrimaryComparison.verdict`` takes. Returns the paragraph and its direction (None before it
     is computed)."""
@@ -769,15 +775,17 @@ def extension_comparison(evals: pd.DataFrame, added: Sequence[Any], finished: Se
         return (f"**Extension (amendment 2): not analysed yet.** {len(finished)} of its {len(added)} runs ({seeds}) have finished{lost}; "
                 "it is computed once, when all have ended."), None
     expected = {c.seed for c in finished if c.method == "td3"} & {c.seed for c in finished if c.method == "eecl"}
-    result = primary_comparison(evals, budget)
-    if result is None or not expected <= set(result.seeds):
+    result = primary_comparison(evals, budget) if len(evals) else None
+    if not expected <= set(result.seeds if result is not None else ()):
         raise ValueError(f"extension_comparison: the evaluations at step {budget:,} lack a finished added run ({seeds})")
+    if result is None:  # every added pair lost a run, and the plan's pairs alone are too few
+        return (f"**Extension (amendment 2), {budget:,} steps: not computable**; fewer than two seeds have both methods there{lost}."), None
     text = result.sentence(EXTENSION_WHAT, result.verdict(gate, first_budget))
     if failed:
         text += (f" {len(failed)} of the {len(added)} added runs failed, so {'its seed is' if len(failed) == 1 else 'their seeds are'} "
                  f"left unpaired: {', '.join(c.run_id() for c in failed)}.")
     if result.direction != planned:
-        text += (f" **The two analyses disagree:** the plan's five pairs say {planned or 'nothing yet'}, all "
+        text += (f" **The two analyses disagree:** the plan's {PRIMARY_PAIRS} pairs say {planned or 'nothing yet'}, all "
                  f"{len(result.seeds)} pairs say {result.direction}. The plan's verdict stands; the disagreement is part of the result.")
     return text, result.direction
 
@@ -813,7 +821,7 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
         "not tested (fewer than 2 pairs)" if not np.isfinite(q) else ("b higher" if d > 0 else "b lower") if q < alpha else "inconclusive"
         for q, d in zip(table["p_holm"].astype(float), table["diff"].astype(float))
     ]
-    # an inconclusive row whose bootstrap interval clears zero only because it has 2-3 pairs says why
+    # an inconclusive row whose bootstrap interval clears zero only because its few pairs all moved one way says why
     table["caution"] = [few_pairs_caution(*pair) if v == "inconclusive" else "" for pair, v in zip(comparisons.values(), table["verdict"])]
     return table
 

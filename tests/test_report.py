@@ -296,7 +296,7 @@ def test_paired_verdict_gives_each_methods_iqm_over_the_pairs_it_compared():
     assert v["pairs"] == 2 and v["iqm_a"] == 15.0 and v["iqm_b"] == 18.5 and v["diff"] == pytest.approx(3.5)
 
 
-def test_few_pairs_caution_speaks_exactly_when_the_bootstrap_interval_is_the_range_of_the_pairs():
+def test_few_pairs_caution_on_two_or_three_pairs_says_the_interval_is_their_range():
     from eecl_lite.report import few_pairs_caution, paired_verdict
 
     for a, b in [([10.0, 20.0], [37.4, 86.9]), ([5.0, 9.0, 1.0], [3.0, 2.0, 0.5])]:
@@ -555,7 +555,7 @@ def test_the_extension_is_analysed_once_every_added_run_has_ended_and_says_where
     assert "disagree" not in agreed and direction == "EECL helps"
     assert "moved the same way" not in agreed  # ten pairs one way happen by chance in 0.2%: no caution
     disagreed, _ = extension_comparison(better, added, added, [], 500, "passed", 200, "inconclusive")
-    assert disagreed.endswith("**The two analyses disagree:** the plan's five pairs say inconclusive, all 10 pairs say EECL helps. "
+    assert disagreed.endswith("**The two analyses disagree:** the plan's 5 pairs say inconclusive, all 10 pairs say EECL helps. "
                               "The plan's verdict stands; the disagreement is part of the result.")
     # a failed run ends the wait too; its seed pairs with nothing and the paragraph names it
     no_s9 = better[~((better["method"] == "eecl") & (better["seed"] == 9))]
@@ -580,3 +580,16 @@ def test_the_primary_comparison_states_the_unpaired_interval_beside_the_paired_o
     assert said.endswith(" " + few_pairs_caution(list(td3.values()), list(eecl.values())))  # every pair rose: said beside it
     same = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 150.0, 2: 35.0, 3: 420.0, 4: 40.0}}), 500)
     assert same.direction == "inconclusive" and "which would read" not in same.sentence("x", "y")
+
+
+def test_an_extension_whose_added_runs_all_failed_is_not_computable_rather_than_an_error():
+    from types import SimpleNamespace
+
+    from eecl_lite.report import extension_comparison
+
+    added = [SimpleNamespace(method=m, seed=5, run_id=lambda m=m: f"Lift-{m}-s5") for m in ("td3", "eecl")]
+    one_pair = _evals({"td3": {0: 1.0}, "eecl": {0: 2.0}})  # the plan's pairs alone: one, too few to compare
+    text, direction = extension_comparison(one_pair, added, [], added, 500, "passed", 200, None)
+    assert text.startswith("**Extension (amendment 2), 500 steps: not computable**") and "2 failed (Lift-td3-s5, Lift-eecl-s5)" in text
+    assert direction is None
+    assert extension_comparison(pd.DataFrame(), added, [], added, 500, "passed", 200, None)[1] is None  # no logs read at all
