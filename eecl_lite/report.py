@@ -438,14 +438,15 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
             about += f", the {len(family) - tested} not yet computable counted at p = 1"
         about += (f"; and each test's MDE, the smallest mean difference it detects with power 0.8 at the observed spread of its "
                   f"pairs (itself uncertain with so few), by a paired t-test at α = 0.05/{len(family)}, the level Holm's correction asks "
-                  "of a lone effect")
+                  "of a lone effect; and P(b>a), the probability of improvement (a run of the value against a run of the paper's, ties "
+                  "counting half), shown beside the estimate and deciding nothing")
         most = eecl[0].horizon if eecl and eecl[0].env == "Lift" else None  # Lift's dense reward is at most 1 per step
         if most is not None and (tests["mde"] > most).any():
             about += (f". An MDE above {most}, the most a {most}-step Lift episode can return, means that test could not "
                       "detect any difference Lift's returns allow")
         lines = [f"- **{r.comparison}**: " + (f"{r.verdict}, IQM difference {r.diff:+.1f} (95% CI [{r.ci_low:.1f}, {r.ci_high:.1f}]), "
-                                              f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs, MDE {r.mde:.1f}"
-                                              + (f". {r.caution}" if r.caution else "")
+                                              f"p = {r.p:.3f}, Holm-adjusted {r.p_holm:.3f}, {r.pairs} seed pairs, MDE {r.mde:.1f}, "
+                                              f"P(b>a) = {r.p_improvement:.2f}" + (f". {r.caution}" if r.caution else "")
                                               if np.isfinite(r.p_holm)
                                               else f"not yet computable ({_pairs_reached(r.pairs)} {steps:,} steps; a test needs 2)")
                  for r in tests.itertuples()]  # fmt: skip
@@ -556,21 +557,22 @@ def ablation_family(profile: str, store: Any = None, defined: Sequence[tuple[str
 def tests_text(tests: pd.DataFrame, knob: str) -> pd.DataFrame:
     """One knob's rows of ``ablation_family`` as an ablation page prints them, narrow enough for
     the page: the value tested (each against the paper's, which the page says), the pairs, the
-    IQM difference and its interval to one decimal, p and Holm's p to three, the smallest
-    detectable difference (``holm_family``'s ``mde``) to one, and the verdict; "-" where a test is
-    not yet computable."""
+    IQM difference (``Δ IQM``) and its interval to one decimal, p and Holm's p to three, the smallest
+    detectable difference (``holm_family``'s ``mde``) to one, the probability of improvement to
+    two, and the verdict; "-" where a test is not yet computable."""
     def num(x: float, fmt: str) -> str:
         return fmt.format(x) if np.isfinite(x) else "-"
 
     return pd.DataFrame({
         f"{KNOB_SYMBOLS[knob]} (b)": [knob_text(v) for v in tests["value"]],
         "pairs": tests["pairs"].to_numpy(),
-        "difference": [num(d, "{:+.1f}") for d in tests["diff"].astype(float)],
+        "Δ IQM": [num(d, "{:+.1f}") for d in tests["diff"].astype(float)],
         "95% CI": [f"[{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else "-"
                    for lo, hi in zip(tests["ci_low"].astype(float), tests["ci_high"].astype(float))],
         "p": [num(p, "{:.3f}") for p in tests["p"].astype(float)],
         "Holm p": [num(q, "{:.3f}") for q in tests["p_holm"].astype(float)],
         "MDE": [num(m, "{:.1f}") for m in tests["mde"].astype(float)],
+        "P(b>a)": [num(x, "{:.2f}") for x in tests["p_improvement"].astype(float)],
         # the page's sentences below the table say why a test is missing; the table only that it is
         "verdict": [v if np.isfinite(q) else "not yet tested" for v, q in zip(tests["verdict"], tests["p_holm"].astype(float))],
     })  # fmt: skip
@@ -799,7 +801,8 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     inconclusive one, ``few_pairs_caution`` (empty unless it applies), and ``mde``: the smallest
     mean difference the test detects with power 0.8 (``paired_min_detectable_effect``, at the
     spread of its pairs and at ``alpha`` over the family's size, the level Holm's correction asks
-    of a lone effect). Comparisons with fewer than two pairs are listed, not tested, and count in
+    of a lone effect) and ``p_improvement``: P(b > a), rliable's probability of improvement over
+    the same runs, shown beside the point estimate as the plan asks (it decides nothing). Comparisons with fewer than two pairs are listed, not tested, and count in
     the family at p = 1: the plan's family is all of them, so an adjusted p never falls as the
     other tests arrive."""
     rows = []
@@ -811,9 +814,10 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
             diffs = b - a
             p = 1.0 if np.all(diffs == diffs[0]) and diffs[0] == 0 else float(stats.ttest_rel(b, a).pvalue)
             mde = paired_min_detectable_effect(float(diffs.std(ddof=1)), len(a), alpha / len(comparisons))
-            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=p if np.isfinite(p) else 1.0, mde=mde)
+            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=p if np.isfinite(p) else 1.0, mde=mde,
+                       p_improvement=probability_of_improvement(a, b))
         rows.append(row)
-    table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p", "mde"])
+    table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p", "mde", "p_improvement"])
     tested = table["p"].notna()
     table["p_holm"] = np.nan
     if tested.any():

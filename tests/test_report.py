@@ -256,13 +256,13 @@ def test_tests_text_prints_an_ablations_tests_narrow_with_a_dash_where_none_is_c
     family = holm_family({"a": ([10.0, 20.0, 30.0], [5.0, 12.0, 31.0]), "b": ([10.0], [12.0])})
     family.insert(0, "value", [0.999499, 0.991027])
     text = tests_text(family, "reward_decay")
-    assert text.columns.tolist() == ["γ_e (b)", "pairs", "difference", "95% CI", "p", "Holm p", "MDE", "verdict"]
+    assert text.columns.tolist() == ["γ_e (b)", "pairs", "Δ IQM", "95% CI", "p", "Holm p", "MDE", "P(b>a)", "verdict"]
     assert text["γ_e (b)"].tolist() == ["0.999499", "0.991027"] and text["pairs"].tolist() == [3, 1]
     first = family.iloc[0]
-    assert text.loc[0, "difference"] == f"{first['diff']:+.1f}" and text.loc[0, "Holm p"] == f"{first['p_holm']:.3f}"
+    assert text.loc[0, "Δ IQM"] == f"{first['diff']:+.1f}" and text.loc[0, "Holm p"] == f"{first['p_holm']:.3f}"
     assert text.loc[0, "95% CI"] == f"[{first['ci_low']:.1f}, {first['ci_high']:.1f}]"
-    assert text.loc[0, "MDE"] == f"{first['mde']:.1f}"
-    assert text.loc[1, ["difference", "95% CI", "p", "Holm p", "MDE"]].tolist() == ["-"] * 5 and text.loc[1, "verdict"] == "not yet tested"
+    assert text.loc[0, "MDE"] == f"{first['mde']:.1f}" and text.loc[0, "P(b>a)"] == f"{first['p_improvement']:.2f}"
+    assert text.loc[1, ["Δ IQM", "95% CI", "p", "Holm p", "MDE", "P(b>a)"]].tolist() == ["-"] * 6 and text.loc[1, "verdict"] == "not yet tested"
     # the widest numbers a Lift return difference can print (an MDE of 2 pairs at 0.05/6: 69 × a spread of at most 707), on every
     # knob's page: within a code cell's 86 characters
     worst = family.assign(value=[0.999499, 0.991027], diff=[-234.5, 0.0], ci_low=[-345.6, 0.0], ci_high=[-123.4, 0.0], mde=[48953.1, 0.0])
@@ -361,6 +361,17 @@ def test_each_test_of_a_family_states_the_smallest_difference_it_detects_at_holm
     alone = holm_family({"x": (a, b)})  # a family of one asks the full alpha: a smaller MDE
     assert alone["mde"].iloc[0] == pytest.approx(paired_min_detectable_effect(np.std(b - a, ddof=1), 3, 0.05))
     assert alone["mde"].iloc[0] < table.loc["x", "mde"]
+
+
+def test_each_test_of_a_family_states_its_probability_of_improvement_and_none_without_a_test():
+    from eecl_lite.report import holm_family
+
+    a, b = np.array([10.0, 20.0, 30.0]), np.array([14.0, 21.0, 39.0])
+    table = holm_family({"x": (a, b), "tie": (a, a), "lonely": ([1.0], [2.0])}).set_index("comparison")
+    # 9 run-against-run pairs: b's 14 beats 10; 21 beats 10, 20; 39 beats all three
+    assert table.loc["x", "p_improvement"] == pytest.approx(6 / 9)
+    assert table.loc["tie", "p_improvement"] == pytest.approx(0.5)  # 3 ties count half, 3 wins, 3 losses
+    assert np.isnan(table.loc["lonely", "p_improvement"])
 
 
 def test_the_family_says_why_an_inconclusive_interval_clear_of_zero_is_only_the_pairs_range():
