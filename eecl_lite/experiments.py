@@ -43,7 +43,7 @@ from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
            "study_runs", "STUDY_GRIDS", "defined_runs", "study_ablation", "study_variants", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
-           "EXTENSION_FACTOR", "TRAINING_ORDER", "study_sweep", "HEADLINE_GROUPS", "benchmark_script"]
+           "EXTENSION_FACTOR", "TRAINING_ORDER", "study_sweep", "HEADLINE_GROUPS", "GROUP_NAMES", "benchmark_script"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -193,6 +193,11 @@ def variants(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> 
 #: The groups whose runs are the headline (the pilot's prefixes, amendment 1's primary seeds and
 #: the controls); the ``ablation`` and amendment 2's ``extension`` groups are analysed apart.
 HEADLINE_GROUPS = ("pilot", "primary", "headline")
+
+#: Each group as a page names it for a reader: the ``headline`` group holds only the controls, since
+#: the pilot and ``primary`` groups hold the headline's TD3 and TD3+EECL runs.
+GROUP_NAMES = {"pilot": "pilot (TD3, TD3+EECL)", "primary": "primary (TD3, TD3+EECL, other seeds)", "headline": "controls",
+               "ablation": "ablations", "extension": "extension (amendment 2)"}
 
 
 def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:

@@ -26,7 +26,7 @@ from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
            "paired_min_detectable_effect", "seeds_needed", "holm",
-           "holm_family", "PrimaryComparison", "DIRECTION", "extension_comparison", "EXTENSION_WHAT",
+           "holm_family", "paired_t_p", "PrimaryComparison", "DIRECTION", "extension_comparison", "EXTENSION_WHAT",
            "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
            "PRIMARY_PAIRS", "NOVEL_EVERYWHERE",
            "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
@@ -270,8 +270,10 @@ def replay_median_episode(config: Any, store: Any, step: int, checkpoint: bool =
 def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str:
     """How a replayed return compares with the one the run logged, as a caption says it after
     the logged return: "replayed exactly", or, on another CPU type than the one that trained the
-    run, the replay's return and both types (float kernels differ between types, so a long
-    episode drifts apart). On the same type a difference is a fault in the replay and raises."""
+    run, the replay's return (to as many decimals as tell it from the logged one) and both types:
+    float kernels differ between types, so a long episode drifts apart and the replay, from the
+    same start with the same policy, checks nothing. On the same type a difference is a fault in
+    the replay and raises."""
     from eecl_lite.run_folder import cpu_type
     from eecl_lite.store import trained_on
 
@@ -280,7 +282,9 @@ def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str
     trained, here = trained_on(config, store), cpu_type()
     if trained is None or trained == here:
         raise RuntimeError(f"{config.run_id()}: the replay returned {replayed!r}, the run logged {logged!r}, on the same CPU type ({here})")
-    return f"replayed here with return {replayed:.1f}: the run trained on {trained}, this replay ran on {here}, whose float kernels differ"
+    digits = next((d for d in range(1, 7) if round(replayed, d) != round(logged, d)), 7)  # enough to show they differ
+    return (f"replayed here with return {replayed:.{digits}f}, not the logged {logged:.{digits}f}: the run trained on {trained}, this "
+            f"replay ran on {here}, whose float kernels round differently, so this is the same start and policy but not a check")
 
 
 def show_replay(frames: list[np.ndarray], title: str, stills_title: str, every: int = REPLAY_EVERY) -> None:
@@ -604,6 +608,19 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     return {**d, "iqm_a": iqm(a), "iqm_b": iqm(b), "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
 
 
+def paired_t_p(a: Sequence[float], b: Sequence[float]) -> float:
+    """The two-sided paired t-test's p for b against a over the pairs where both scores exist:
+    1.0 when every difference is zero (nothing to test), NaN on fewer than two pairs."""
+    a, b = _finite_pairs(a, b)
+    if len(a) < 2:
+        return np.nan
+    diffs = b - a
+    if np.all(diffs == 0):
+        return 1.0
+    p = float(stats.ttest_rel(b, a).pvalue)
+    return p if np.isfinite(p) else 1.0
+
+
 def few_pairs_caution(a: Sequence[float], b: Sequence[float], alpha: float = 0.05, fmt: str = "+.1f") -> str:
     """Why a paired bootstrap interval on few seed pairs can exclude zero while saying little.
     When every pair moved the same way, so does every resample of them (each order statistic of
@@ -811,10 +828,8 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
         row: dict[str, Any] = {"comparison": name, "pairs": len(a)}
         if len(a) >= 2:
             d = iqm_difference(a, b, paired=True)
-            diffs = b - a
-            p = 1.0 if np.all(diffs == diffs[0]) and diffs[0] == 0 else float(stats.ttest_rel(b, a).pvalue)
-            mde = paired_min_detectable_effect(float(diffs.std(ddof=1)), len(a), alpha / len(comparisons))
-            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=p if np.isfinite(p) else 1.0, mde=mde,
+            mde = paired_min_detectable_effect(float((b - a).std(ddof=1)), len(a), alpha / len(comparisons))
+            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=paired_t_p(a, b), mde=mde,
                        p_improvement=probability_of_improvement(a, b))
         rows.append(row)
     table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p", "mde", "p_improvement"])

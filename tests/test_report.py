@@ -363,6 +363,16 @@ def test_each_test_of_a_family_states_the_smallest_difference_it_detects_at_holm
     assert alone["mde"].iloc[0] < table.loc["x", "mde"]
 
 
+def test_the_paired_t_test_p_skips_missing_pairs_and_has_nothing_to_test_without_differences():
+    from scipy import stats
+
+    from eecl_lite.report import paired_t_p
+
+    a, b = [10.0, 20.0, 30.0, np.nan], [14.0, 21.0, 39.0, 50.0]
+    assert paired_t_p(a, b) == pytest.approx(stats.ttest_rel(b[:3], a[:3]).pvalue)  # the pair without a score is left out
+    assert paired_t_p(a, a) == 1.0 and np.isnan(paired_t_p([1.0], [2.0]))
+
+
 def test_each_test_of_a_family_states_its_probability_of_improvement_and_none_without_a_test():
     from eecl_lite.report import holm_family
 
@@ -510,7 +520,9 @@ def test_a_replay_must_match_on_the_cpu_type_that_trained_the_run_and_names_both
     with pytest.raises(RuntimeError, match="on the same CPU type"):
         replay_match(here, tmp_path, 105.04, 105.17)
     said = replay_match(there, tmp_path, 105.04, 105.17)
-    assert "return 105.0" in said and "trained on x86_64, Some Other CPU" in said and cpu_type() in said
+    assert "return 105.0, not the logged 105.2" in said and "trained on x86_64, Some Other CPU" in said and cpu_type() in said
+    close = replay_match(there, tmp_path, 54.3012, 54.3049)  # equal to one decimal: the caption shows where they part
+    assert "return 54.301, not the logged 54.305" in close and "not a check" in close
 
 
 def test_a_runs_label_names_every_knob_it_sets_away_from_the_papers_value():
