@@ -21,7 +21,8 @@ __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_p
 
 
 def iqm(values: Sequence[float]) -> float:
-    """Interquartile mean: the mean of the middle 50% (scipy's trim_mean with 25% cut at each end)."""
+    """Interquartile mean: the mean of the middle 50% (scipy's trim_mean, as rliable's; the 25% cut
+    at each end rounds down to whole values, so of 5 values it keeps the middle 3)."""
     return float(stats.trim_mean(np.asarray(values, dtype=float), 0.25))
 
 

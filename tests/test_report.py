@@ -10,6 +10,7 @@ from eecl_lite.report import HELD_STEPS, held_success, iqm
 def test_iqm_is_the_mean_of_the_middle_half():
     assert iqm([0, 1, 2, 3, 4, 5, 6, 100]) == pytest.approx(3.5)
     assert iqm([1.0, 1.0, 1.0, 1.0]) == 1.0
+    assert iqm([-50.0, 2.0, 3.0, 4.0, 100.0]) == pytest.approx(3.0)  # of five seeds, as the book states: the middle three
 
 
 def test_a_momentary_knock_is_not_a_held_success():
