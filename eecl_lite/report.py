@@ -103,7 +103,7 @@ def novel_rate(episodes: pd.DataFrame, column: str, window: int = 10_000, run_id
 
 
 #: The columns of ``bonus_per_run`` (one row per run) and ``bonus_use`` (one row per knob value).
-BONUS_COLUMNS = ("novel fraction", "bonus collected", "environment reward collected", "bonus below 1% by step",
+BONUS_COLUMNS = ("novel fraction", "bonus collected", "environment reward collected", "bonus below 1% for good from step",
                  "90% of bonus paid by step")
 
 
@@ -126,9 +126,10 @@ def bonus_paid_by(episodes: pd.DataFrame, by: str | Sequence[str], share: float 
 def bonus_per_run(episodes: pd.DataFrame, by: str | Sequence[str]) -> pd.DataFrame:
     """What each run (a group of ``by``, e.g. a knob and ``seed``) did while training, its
     ``BONUS_COLUMNS``: the fraction of training steps whose s' was novel, the bonus and the
-    environment reward collected, the first episode end whose bonus fell below 1% of the run's
-    first episode's, and ``bonus_paid_by`` at nine tenths (the last two NaN where the run never
-    got there)."""
+    environment reward collected, the first episode end from which every episode's bonus stays
+    below 1% of the run's first episode's (one quiet episode before a novel stretch does not end
+    the bonus), and ``bonus_paid_by`` at nine tenths (the last two NaN where the run never got
+    there)."""
     by = [by] if isinstance(by, str) else list(by)
     if episodes.empty:  # the same shape as a full answer, so callers need no special case
         index = pd.MultiIndex.from_arrays([[]] * len(by), names=by) if len(by) > 1 else pd.Index([], name=by[0])
@@ -136,11 +137,14 @@ def bonus_per_run(episodes: pd.DataFrame, by: str | Sequence[str]) -> pd.DataFra
     ep = episodes.sort_values([*by, "step"])
     runs = ep.groupby(by)
     first = runs["bonus_sum"].transform("first")
+    below = (ep["bonus_sum"] < 0.01 * first).astype(int)
+    # true where this episode and every later one of its run are below: a running minimum taken from the run's end
+    for_good = below.iloc[::-1].groupby([ep[k].iloc[::-1] for k in by]).cummin().iloc[::-1].astype(bool)
     columns = [
         runs["novel_states"].sum() / runs["length"].sum(),
         runs["bonus_sum"].sum(),
         runs["env_return"].sum(),
-        ep[ep["bonus_sum"] < 0.01 * first].groupby(by)["step"].min(),
+        ep[for_good].groupby(by)["step"].min(),
         bonus_paid_by(ep, by),
     ]
     return pd.DataFrame(dict(zip(BONUS_COLUMNS, columns)))
@@ -855,8 +859,10 @@ def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
     from eecl_lite.store import is_done, is_failed, progress, trained_on
 
     finished = [is_done(c, store) for c in configs]
-    budgets = ", ".join(f"{b:,}" for b in sorted({c.total_steps for c in configs}))
-    text = f"This page shows the **{profile}** profile: {sum(finished)} of {len(configs)} runs finished (budget {budgets} steps)."
+    count = Counter(c.total_steps for c in configs)
+    budgets = (f"budget {next(iter(count)):,} steps" if len(count) == 1 else  # a page can read a longer run's prefix
+               "budgets: " + ", ".join(f"{n} run{'s' * (n != 1)} of {b:,} steps" for b, n in sorted(count.items())))
+    text = f"This page shows the **{profile}** profile: {sum(finished)} of {len(configs)} runs finished ({budgets})."
     unfinished = [(c, progress(c, store)) for c, done in zip(configs, finished) if not done]
     # the step of the last committed evaluation (a checkpoint may be a little further on)
     said = [f"{run_label(c)} seed {c.seed} to {step:,}" + (" (failed there)" if is_failed(c, store) else "")

@@ -219,10 +219,20 @@ def test_bonus_use_averages_each_runs_numbers_over_the_seeds_of_a_value():
     assert out.loc[1, "novel fraction"] == pytest.approx((750 / 1500 + 1000 / 2000) / 2)
     assert out.loc[1, "bonus collected"] == pytest.approx(10.005) and out.loc[2, "bonus collected"] == 0.0
     assert out.loc[1, "environment reward collected"] == 3.5
-    assert out.loc[1, "bonus below 1% by step"] == 2000  # only seed 1 got there (0.01 < 1% of 4): the mean is over it alone
-    assert np.isnan(out.loc[2, "bonus below 1% by step"])  # 0 is not below 1% of 0
+    assert out.loc[1, "bonus below 1% for good from step"] == 2000  # only seed 1 got there (0.01 < 1% of 4): the mean is over it alone
+    assert np.isnan(out.loc[2, "bonus below 1% for good from step"])  # 0 is not below 1% of 0
     assert out.loc[1, "90% of bonus paid by step"] == 1250 and np.isnan(out.loc[2, "90% of bonus paid by step"])
     assert bonus_use(_bonus_episodes().iloc[:0], "threshold").columns.tolist() == list(BONUS_COLUMNS)
+
+
+def test_a_quiet_episode_before_a_novel_stretch_does_not_end_the_bonus():
+    from eecl_lite.report import bonus_per_run
+
+    # seed 0 pays 10, then almost nothing, then 5 again before it fades for good; seed 1 fades at once and stays faded
+    episodes = pd.DataFrame({"seed": [0, 0, 0, 0, 0, 1, 1, 1], "step": [500, 1000, 1500, 2000, 2500, 500, 1000, 1500],
+                             "bonus_sum": [10.0, 0.05, 5.0, 0.05, 0.01, 10.0, 0.05, 0.01],
+                             "length": 500, "novel_states": 1, "env_return": 0.0})
+    assert bonus_per_run(episodes, "seed")["bonus below 1% for good from step"].to_dict() == {0: 2000, 1: 1000}
 
 
 def test_bonus_per_run_keeps_each_seeds_own_numbers_that_bonus_use_averages():
