@@ -823,9 +823,10 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     mean difference the test detects with power 0.8 (``paired_min_detectable_effect``, at the
     spread of its pairs and at ``alpha`` over the family's size, the level Holm's correction asks
     of a lone effect) and ``p_improvement``: P(b > a), rliable's probability of improvement over
-    the same runs, shown beside the point estimate as the plan asks (it decides nothing). Comparisons with fewer than two pairs are listed, not tested, and count in
-    the family at p = 1: the plan's family is all of them, so an adjusted p never falls as the
-    other tests arrive."""
+    the same runs, shown beside the point estimate as the plan asks (it decides nothing).
+    Comparisons with fewer than two pairs are listed, not tested, and count in the family at
+    p = 1: the plan's family is all of them, so an adjusted p never falls as the other tests
+    arrive."""
     rows = []
     for name, (a, b) in comparisons.items():
         a, b = _finite_pairs(a, b)
