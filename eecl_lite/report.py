@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from scipy import stats
+from scipy.integrate import trapezoid
 
 from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable_effect, paired_min_detectable_effect, performance_profile,
                                       probability_of_improvement, seeds_needed)
@@ -29,7 +30,7 @@ __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_p
            "holm_family", "paired_t_p", "PrimaryComparison", "DIRECTION", "extension_comparison", "EXTENSION_WHAT",
            "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
            "PRIMARY_PAIRS", "NOVEL_EVERYWHERE",
-           "held_success", "steps_to", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
+           "held_success", "steps_to", "step_weighted_mean", "novel_per_window", "novel_rate", "bonus_paid_by", "bonus_per_run", "bonus_use",
            "BONUS_COLUMNS", "common_steps", "paired_verdict", "page_note", "HELD_STEPS", "SAC_ANCHOR", "per_run", "summary_table",
            "compare", "verdict", "plot_curves", "plot_knob", "show_replay", "replay_median_episode", "replay_match", "source",
            "knob_runs", "knob_study", "KnobStudy", "ablation_family", "KNOB_SYMBOLS", "knob_text", "tests_text", "run_label", "LABELS",
@@ -77,6 +78,20 @@ def steps_to(evals: pd.DataFrame, level: float) -> float:
     has (right-censored at the last step its logs hold)."""
     hit = evals.loc[evals["return_mean"] >= level, "step"]
     return float(hit.min()) if len(hit) else float("nan")
+
+
+def step_weighted_mean(evals: pd.DataFrame) -> float:
+    """One run's mean return over the steps its evaluations span, by the trapezoid rule.
+
+    The plan's area (``per_run``'s ``auc``) is a plain mean over evaluations; where they come
+    more often early on, that weighs the early stretch more than its share of the steps. One
+    evaluation spans no steps, so its value is the whole curve."""
+    if len(evals) == 0:
+        raise ValueError("step_weighted_mean needs at least one evaluation; got none")
+    g = evals.sort_values("step")
+    if len(g) == 1:
+        return float(g["return_mean"].iloc[0])
+    return float(trapezoid(g["return_mean"], g["step"]) / (g["step"].iloc[-1] - g["step"].iloc[0]))
 
 
 def novel_per_window(episodes: pd.DataFrame, column: str, window: int = 10_000, by: Sequence[str] = ()) -> pd.DataFrame:

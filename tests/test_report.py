@@ -142,6 +142,19 @@ def test_steps_to_a_level_is_the_first_evaluation_reaching_it_or_censored():
     assert np.isnan(steps_to(evals, 500))
 
 
+def test_step_weighted_mean_weighs_each_evaluation_by_the_steps_it_covers():
+    from eecl_lite.report import step_weighted_mean
+
+    # evaluations 5 steps apart early, 10 later: the plain mean (10.0) over-weighs the early ones
+    evals = pd.DataFrame({"step": [20, 5, 10], "return_mean": [0.0, 20.0, 10.0]})  # unsorted on purpose
+    assert step_weighted_mean(evals) == pytest.approx((15 * 5 + 5 * 10) / 15)
+    even = pd.DataFrame({"step": [10, 20, 30], "return_mean": [3.0, 6.0, 9.0]})
+    assert step_weighted_mean(even) == pytest.approx(6.0)  # a straight line's mean is its midpoint
+    assert step_weighted_mean(even.iloc[:1]) == 3.0  # one evaluation is the whole curve
+    with pytest.raises(ValueError, match="at least one evaluation"):
+        step_weighted_mean(even.iloc[:0])
+
+
 def test_novel_states_are_counted_per_window_where_the_episode_ends():
     from eecl_lite.report import novel_per_window
 
