@@ -63,6 +63,7 @@ system-deps:
 # The tests and the smoke chapters keep their checkpoints inside this clone, never beside a sweep's.
 test: export EECL_LITE_CHECKPOINTS ?= $(CURDIR)/data/smoke/.checkpoints
 test: setup
+	$(VENV)/bin/ruff check --no-cache eecl_lite tests benchmarks
 	$(VENV)/bin/lint-imports --no-cache
 	$(PY) -m pytest -q tests
 	$(MAKE) --no-print-directory smoke-notebooks

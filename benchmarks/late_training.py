@@ -47,9 +47,13 @@ import json  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
+
+if TYPE_CHECKING:  # pandas is imported only where the earlier CSVs are read
+    import pandas as pd
 
 RESULTS = Path(__file__).resolve().parent / "results"
 REPO = Path(__file__).resolve().parent.parent
@@ -110,8 +114,8 @@ def subnormal_census(agent, dead: dict[str, list[torch.Tensor]]) -> list[dict]:
     owned: dict[int, torch.Tensor] = {}  # id(parameter) -> mask of its entries that belong to dead units
     for name, net in linears.items():
         layers = [m for m in net if isinstance(m, torch.nn.Linear)]
-        for l, mask in enumerate(dead[name]):
-            into, out_of = layers[l], layers[l + 1]
+        for i, mask in enumerate(dead[name]):
+            into, out_of = layers[i], layers[i + 1]
             for param, entries in ((into.weight, mask[:, None].expand_as(into.weight)), (into.bias, mask),
                                    (out_of.weight, mask[None, :].expand_as(out_of.weight))):
                 owned[id(param)] = owned.get(id(param), torch.zeros_like(param, dtype=torch.bool)) | entries
