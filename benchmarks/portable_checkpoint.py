@@ -28,13 +28,13 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
+import numpy as np
+import torch
 
-from eecl_lite import checkpoints, portable  # noqa: E402
-from eecl_lite import run_folder as rf  # noqa: E402
-from eecl_lite.config import RunConfig  # noqa: E402
-from eecl_lite.train import train  # noqa: E402
+from eecl_lite import checkpoints, portable
+from eecl_lite import run_folder as rf
+from eecl_lite.config import RunConfig
+from eecl_lite.train import train
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

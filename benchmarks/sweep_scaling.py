@@ -25,14 +25,14 @@ import os
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import multiprocessing as mp  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import json
+import multiprocessing as mp
+import tempfile
+import time
+from pathlib import Path
 
-from throughput import spin  # noqa: E402  (the machine's own scaling, measured the same way)
+from throughput import spin  # the machine's own scaling, measured the same way
 
 RESULTS = Path(__file__).resolve().parent / "results"
 WARMUP = 1000  # the study's uniform-random warm-up: timed apart, so only training steps count
