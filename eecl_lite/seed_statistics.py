@@ -11,13 +11,25 @@ library's module, which seaborn imports.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import argparse
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize, stats
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
-           "paired_min_detectable_effect", "seeds_needed", "holm"]
+           "paired_min_detectable_effect", "seeds_needed", "holm", "Comparison", "compare", "STATISTICS", "DESCRIPTIVE_BELOW",
+           "Verdict", "verdicts", "upper_bound"]
+
+#: What ``compare`` can compare: the interquartile mean or the plain mean of the per-seed scores.
+STATISTICS = ("iqm", "mean")
+#: Fewer seeds (or pairs) than this are described, never tested: ``Comparison.descriptive``.
+DESCRIPTIVE_BELOW = 5
+#: The share cut from each end for the IQM (scipy's ``trim_mean`` rounds the count down).
+_TRIM = 0.25
 
 
 def iqm(values: Sequence[float]) -> float:
@@ -106,3 +118,231 @@ def holm(pvalues: Sequence[float]) -> np.ndarray:
     out = np.empty_like(p)
     out[order] = np.minimum(adjusted, 1.0)
     return out
+
+
+# -- the calibrated comparison --------------------------------------------------------------------
+@dataclass(frozen=True)
+class Comparison:
+    """One comparison of method b against method a over seeds.
+
+    ``estimate`` is statistic(b) - statistic(a); ``low`` and ``high`` bound the two-sided
+    1 - ``alpha`` interval and ``p_value`` is the matching two-sided test (the interval excludes 0
+    exactly when ``p_value < alpha``). ``method`` names what was computed. ``descriptive`` is true
+    below ``DESCRIPTIVE_BELOW`` seeds: the numbers are printed, no verdict is drawn from them.
+    """
+
+    estimate: float
+    low: float
+    high: float
+    p_value: float
+    method: str
+    statistic: str
+    paired: bool
+    alpha: float
+    n_a: int
+    n_b: int
+    df: float
+
+    @property
+    def descriptive(self) -> bool:
+        return min(self.n_a, self.n_b) < DESCRIPTIVE_BELOW
+
+    @property
+    def rejects(self) -> bool:
+        """Whether the test rejects 'no difference' at ``alpha`` (never when descriptive)."""
+        return not self.descriptive and self.p_value < self.alpha
+
+
+def _winsorized(x: np.ndarray, g: int) -> np.ndarray:
+    """``x`` with its g smallest values raised to the (g+1)-th and its g largest lowered likewise."""
+    s = np.sort(x)
+    return np.clip(x, s[g], s[len(x) - g - 1])
+
+
+def compare(a: Sequence[float], b: Sequence[float], *, paired: bool, statistic: str = "iqm", alpha: float = 0.05) -> Comparison:
+    """statistic(b) - statistic(a) with a two-sided 1 - ``alpha`` interval and p-value.
+
+    The methods are t-based and deterministic (no resampling, so no random stream to seed), and
+    each was chosen because it holds its level on few seeds: ``tests/test_seed_statistics.py``
+    simulates null data (normal and lognormal, 5 and 10 seeds) and requires at most 7% false
+    rejections at the nominal 5%. A percentile bootstrap of the IQM on 5 pairs rejects about 11%.
+
+    * mean, paired: the paired t interval on the per-seed differences (df n - 1).
+    * mean, unpaired: Welch's t interval (Welch-Satterthwaite df).
+    * iqm, unpaired: Yuen's trimmed-mean t (25% cut from each end, winsorised variances, Welch df).
+    * iqm, paired: Yuen's test for dependent trimmed means (winsorised covariance, df = n - 2g - 1).
+
+    With 5 seeds the IQM keeps 3 values, so its test has 2 degrees of freedom: wide, honestly so.
+
+    :param a: per-seed scores of the reference method (e.g. TD3).
+    :param b: per-seed scores of the method compared with it (e.g. TD3+EECL); paired: the same
+        seeds in the same order.
+    :raises ValueError: a sequence is too short or not finite, paired lengths differ, or an
+        argument is out of range.
+    """
+    if statistic not in STATISTICS:
+        raise ValueError(f"statistic must be one of {', '.join(STATISTICS)}, got {statistic!r}")
+    if not (isinstance(alpha, float | int) and 0 < alpha < 1):
+        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
+    x, y = np.asarray(a, dtype=float).ravel(), np.asarray(b, dtype=float).ravel()
+    for name, v in (("a", x), ("b", y)):
+        if len(v) < 2 or not np.isfinite(v).all():
+            raise ValueError(f"compare: {name} needs at least 2 finite scores, got {v.tolist()}")
+    if paired and len(x) != len(y):
+        raise ValueError(f"compare: paired scores need one of each method per seed, got {len(x)} and {len(y)}")
+    if statistic == "mean":
+        estimate = float(y.mean() - x.mean())
+        if paired:
+            se, df, method = float(np.std(y - x, ddof=1) / math.sqrt(len(x))), len(x) - 1.0, "paired t"
+        else:
+            va, vb = np.var(x, ddof=1) / len(x), np.var(y, ddof=1) / len(y)
+            se = float(math.sqrt(va + vb))
+            df = float((va + vb) ** 2 / (va**2 / (len(x) - 1) + vb**2 / (len(y) - 1))) if va + vb > 0 else len(x) + len(y) - 2.0
+            method = "Welch t"
+    else:
+        estimate = iqm(y) - iqm(x)
+        if paired:
+            n = len(x)
+            g = int(_TRIM * n)
+            h = n - 2 * g
+            if h < 2:
+                raise ValueError(f"compare: the IQM of {n} scores keeps {h}; a test needs at least 2")
+            c = np.cov(_winsorized(x, g), _winsorized(y, g), ddof=1)
+            se = float(math.sqrt(max(c[0, 0] + c[1, 1] - 2 * c[0, 1], 0.0) * (n - 1) / (h * (h - 1))))
+            df, method = h - 1.0, "paired Yuen t (IQM)"
+        else:
+            d, dfs = [], []
+            for v in (x, y):
+                n = len(v)
+                g = int(_TRIM * n)
+                h = n - 2 * g
+                if h < 2:
+                    raise ValueError(f"compare: the IQM of {n} scores keeps {h}; a test needs at least 2")
+                d.append(float((n - 1) * np.var(_winsorized(v, g), ddof=1) / (h * (h - 1))))
+                dfs.append(h - 1.0)
+            se = math.sqrt(d[0] + d[1])
+            df = (d[0] + d[1]) ** 2 / (d[0] ** 2 / dfs[0] + d[1] ** 2 / dfs[1]) if se > 0 else dfs[0] + dfs[1]
+            method = "Yuen t (IQM)"
+    if se > 0:
+        half = float(stats.t.ppf(1 - alpha / 2, df)) * se
+        p = float(2 * stats.t.sf(abs(estimate) / se, df))
+    else:  # every score alike within each method (or every pair's difference alike)
+        half, p = 0.0, (1.0 if estimate == 0 else 0.0)
+    return Comparison(estimate, estimate - half, estimate + half, min(p, 1.0), method, statistic, paired, float(alpha), len(x), len(y), float(df))
+
+
+def upper_bound(a: Sequence[float], b: Sequence[float], *, paired: bool, statistic: str = "iqm", level: float = 0.95) -> float:
+    """The one-sided ``level`` upper confidence bound on statistic(b) - statistic(a): on this
+    evidence b exceeds a by at most this much (the upper end of the two-sided 2·level - 1 interval)."""
+    if not 0.5 < level < 1:
+        raise ValueError(f"level must be in (0.5, 1), got {level!r}")
+    return compare(a, b, paired=paired, statistic=statistic, alpha=2 * (1 - level)).high
+
+
+# -- one verdict rule ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Verdict:
+    """The words one comparison of a family earns: ``word`` is the direction word only where the
+    Holm-corrected test rejects, else "inconclusive"; ``leaning`` describes the point estimate."""
+
+    name: str
+    word: str
+    p_holm: float | None
+    comparison: Comparison
+    leaning: str
+
+    @property
+    def conclusive(self) -> bool:
+        return self.word != "inconclusive"
+
+    def sentence(self) -> str:
+        c = self.comparison
+        test = "descriptive only (too few seeds for a test)" if self.p_holm is None else f"Holm-adjusted p = {self.p_holm:.3f}"
+        return (f"{self.name}: {self.word} ({c.estimate:+.1f}, {100 * (1 - c.alpha):.0f}% interval [{c.low:.1f}, {c.high:.1f}], "
+                f"{c.method}, {test}; the point estimate {self.leaning})")
+
+
+def verdicts(family: Mapping[str, Comparison], words: Mapping[str, tuple[str, str]] | None = None,
+             alpha: float = 0.05) -> dict[str, Verdict]:  # fmt: skip
+    """Turn a family of comparisons into words, with Holm's correction across the family.
+
+    ``words[name]`` is (word if b is above a, word if below): "higher"/"lower" by default,
+    e.g. ("slower", "faster") for steps to a return. A direction word is given only where the
+    corrected test rejects at ``alpha``; otherwise the verdict is "inconclusive" and ``leaning``
+    says which way the point estimate falls, as an estimate. Descriptive comparisons (too few
+    seeds) join no family and are never given a direction word.
+    """
+    words = dict(words or {})
+    tested = [k for k, c in family.items() if not c.descriptive]
+    adjusted = dict(zip(tested, holm([family[k].p_value for k in tested]))) if tested else {}
+    out: dict[str, Verdict] = {}
+    for name, c in family.items():
+        up, down = words.get(name, ("higher", "lower"))
+        p = float(adjusted[name]) if name in adjusted else None
+        word = (up if c.estimate > 0 else down) if p is not None and p < alpha and c.estimate != 0 else "inconclusive"
+        leaning = "is 0" if c.estimate == 0 else f"leans {up if c.estimate > 0 else down}, which this test does not establish" if word == "inconclusive" else f"is {up if c.estimate > 0 else down}"
+        out[name] = Verdict(name, word, p, c, leaning)
+    return out
+
+
+# -- command line ------------------------------------------------------------------------------------
+def _read_scores(path: str, column: str | None) -> tuple[list[float], list[str] | None]:
+    """Per-seed scores from a CSV: one number per line, or a header with ``column`` (default:
+    the last column) and, if present, a ``seed`` column to pair by."""
+    import pandas as pd
+
+    try:
+        frame = pd.read_csv(path)
+    except (OSError, ValueError) as err:
+        raise SystemExit(f"seed_statistics: cannot read {path}: {err}") from None
+    try:
+        float(frame.columns[-1])
+        frame = pd.read_csv(path, header=None)  # no header: the first line is a score
+    except ValueError:
+        pass
+    name = column if column is not None else frame.columns[-1]
+    if name not in frame.columns:
+        raise SystemExit(f"seed_statistics: {path} has no column {name!r} (it has {', '.join(map(str, frame.columns))})")
+    scores = pd.to_numeric(frame[name], errors="coerce")
+    if scores.isna().any():
+        bad = frame[name][scores.isna()].tolist()[:3]
+        raise SystemExit(f"seed_statistics: {path} column {name!r} holds values that are not numbers: {bad}")
+    seeds = [str(s) for s in frame["seed"]] if "seed" in frame.columns else None
+    return scores.astype(float).tolist(), seeds
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m eecl_lite.seed_statistics A.csv B.csv [--paired]``: compare(A, B) on anyone's scores."""
+    parser = argparse.ArgumentParser(prog="python -m eecl_lite.seed_statistics", description=(
+        "Compare per-seed scores of method B against method A (B - A) with the calibrated intervals of eecl_lite.seed_statistics.compare. "
+        "Each CSV holds one score per seed: one number per line, or a header with a score column (--column, default the last) "
+        "and optionally a 'seed' column, by which --paired matches the rows."))  # fmt: skip
+    parser.add_argument("a", help="CSV of method A's per-seed scores (the reference)")
+    parser.add_argument("b", help="CSV of method B's per-seed scores")
+    parser.add_argument("--paired", action="store_true", help="the two methods share seeds (matched by a 'seed' column, else by row)")
+    parser.add_argument("--statistic", choices=STATISTICS, default="iqm", help="what is compared (default: iqm)")
+    parser.add_argument("--alpha", type=float, default=0.05, help="two-sided level (default 0.05: a 95%% interval)")
+    parser.add_argument("--column", default=None, help="the score column of both files (default: the last column)")
+    args = parser.parse_args(argv)
+    a, seeds_a = _read_scores(args.a, args.column)
+    b, seeds_b = _read_scores(args.b, args.column)
+    if args.paired and seeds_a is not None and seeds_b is not None:
+        if sorted(seeds_a) != sorted(seeds_b):
+            raise SystemExit(f"seed_statistics: --paired needs the same seeds in both files; only in A: {sorted(set(seeds_a) - set(seeds_b))}, "
+                             f"only in B: {sorted(set(seeds_b) - set(seeds_a))}")  # fmt: skip
+        by_seed = dict(zip(seeds_b, b))
+        b = [by_seed[s] for s in seeds_a]
+    try:
+        c = compare(a, b, paired=args.paired, statistic=args.statistic, alpha=args.alpha)
+    except ValueError as err:
+        raise SystemExit(f"seed_statistics: {err}") from None
+    level = 100 * (1 - c.alpha)
+    print(f"{c.statistic}(B) - {c.statistic}(A) = {c.estimate:.4g}   {level:g}% interval [{c.low:.4g}, {c.high:.4g}]   "
+          f"p = {c.p_value:.3g}   ({c.method}, df {c.df:.3g}, n = {c.n_a} and {c.n_b})")  # fmt: skip
+    if c.descriptive:
+        print(f"fewer than {DESCRIPTIVE_BELOW} seeds: descriptive only, no verdict")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
