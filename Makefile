@@ -3,6 +3,9 @@ SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
+# The authors' robosuite 1.4.0 cannot share a venv with 1.5.2: the paper's own setting has its own.
+AUTHORS_VENV := .venv-authors
+AUTHORS_PY := $(AUTHORS_VENV)/bin/python
 PROFILE ?= quick
 # The chapters' own default profile is what the book shows (the study's for every results
 # chapter, the quick one for the others); only another PROFILE than quick is injected (and shown).
@@ -23,7 +26,7 @@ MATHJAX := /usr/share/javascript/mathjax
 export MUJOCO_GL ?= egl
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: setup system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
+.PHONY: setup setup-authors sweep-paper status-paper pause-paper system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
 .DELETE_ON_ERROR:
 
 help:
@@ -46,6 +49,17 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 	$(VENV)/bin/pip install --quiet -c constraints.txt -e ".[book,test,bench,ray]"
 	touch $@
 
+# robosuite 1.4.0 with mujoco 3.3.7 and numpy < 2, the package itself (editable, its other
+# dependencies pinned alike) and pytest; the sweep trains the authors' setting with this interpreter.
+setup-authors: $(AUTHORS_VENV)/.installed
+
+$(AUTHORS_VENV)/.installed: pyproject.toml constraints-authors.txt
+	$(PYTHON) -m venv $(AUTHORS_VENV)
+	$(AUTHORS_VENV)/bin/pip install --quiet --upgrade pip
+	$(AUTHORS_VENV)/bin/pip install --quiet -r constraints-authors.txt
+	$(AUTHORS_VENV)/bin/pip install --quiet --no-deps -e .
+	touch $@
+
 # Debian packages: MathJax served from the build (math renders offline) and MuJoCo's CPU renderer.
 system-deps:
 	@missing=""; \
@@ -62,10 +76,11 @@ system-deps:
 # against that first execution, so those outputs must come from the store unchanged.
 # The tests and the smoke chapters keep their checkpoints inside this clone, never beside a sweep's.
 test: export EECL_LITE_CHECKPOINTS ?= $(CURDIR)/data/smoke/.checkpoints
-test: setup
+test: setup setup-authors
 	$(VENV)/bin/ruff check --no-cache eecl_lite tests benchmarks
 	$(VENV)/bin/lint-imports --no-cache
 	$(PY) -m pytest -q tests
+	$(AUTHORS_PY) -m pytest -q -p no:cacheprovider tests/test_authors_setting.py
 	$(MAKE) --no-print-directory smoke-notebooks
 	$(PY) -m pytest -q -p no:cacheprovider --nbval-lax --nbval-current-env -o addopts="" $(SMOKE)
 
@@ -136,6 +151,16 @@ sweep: setup
 
 status:
 	@$(PY) -m eecl_lite.experiments $(PROFILE) --status
+
+# The paper's own setting (robosuite 1.4.0): its runs train under $(AUTHORS_PY), one process each.
+sweep-paper: setup setup-authors
+	$(PY) -m eecl_lite.paper_setting paper $(if $(filter 1,$(RESTART)),--restart)
+
+status-paper:
+	@$(PY) -m eecl_lite.paper_setting paper --status
+
+pause-paper:
+	$(PY) -m eecl_lite.paper_setting paper --pause
 
 pause:
 	$(PY) -m eecl_lite.experiments $(PROFILE) --pause

@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS", "ARITHMETICS"]
+__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS", "ARITHMETICS",
+           "SETTINGS", "AUTHORS_CONTROLLERS", "AUTHORS_TD3", "AUTHORS_SETTING"]
 
 #: Methods of joining a bonus to TD3; see ``eecl_lite.train``.
 METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
@@ -34,6 +35,15 @@ ENV_BACKENDS = ("fast", "robosuite")
 #: subnormal numbers flushed to zero, which late in a long run saves the time Adam spends on the
 #: moments of dead units (benchmarks/late_training.py). Acting and evaluation stay exact float32.
 ARITHMETICS = ("exact", "bf16-autocast", "flush-subnormals")
+#: Which robosuite builds Lift: "benchmark" (robosuite 1.5.2 in this venv, hard_reset=False: the
+#: study's) or "authors" (robosuite 1.4.0, as the authors' code ran it, in its own venv made by
+#: ``make setup-authors``, with robosuite's default hard reset; ``eecl_lite.authors_lift``).
+SETTINGS = ("benchmark", "authors")
+#: The controllers robosuite 1.4.0's ``load_controller_config`` knows (the authors used JOINT_VELOCITY).
+AUTHORS_CONTROLLERS = ("JOINT_VELOCITY", "JOINT_POSITION", "JOINT_TORQUE", "OSC_POSE", "OSC_POSITION", "IK_POSE")
+#: The authors' environment as their main.py builds it (the fields a run in that setting sets).
+AUTHORS_SETTING: dict[str, Any] = {"setting": "authors", "controller": "JOINT_VELOCITY", "horizon": 300, "reward_shaping": True,
+                                   "control_freq": 20, "observation_set": "robosuite-1.4.0", "env_backend": "robosuite"}  # fmt: skip
 
 
 class ConfigError(ValueError):
@@ -72,6 +82,17 @@ class TD3Config:
     """Std of the Gaussian exploration noise, as a fraction of the action half-range."""
     arithmetic: str = "exact"
     """The update's arithmetic: exact (float32), or opt-in bf16-autocast or flush-subnormals (faster, other numbers; see ARITHMETICS)."""
+    # The authors' code deviates from the paper's TD3 in these (each off by default; AUTHORS_TD3 sets them all).
+    start_action_std: float = 0.0
+    """Warm-up actions: 0 draws them uniformly over the action range; > 0 draws N(0, std) around zero, clipped to the bounds (the authors' code: 0.1)."""
+    learning_starts: int = 0
+    """Also wait until this many transitions are stored before the first update (the authors' code: 1280, ten batches; 0: right after the warm-up)."""
+    expl_noise_shared: bool = False
+    """One exploration noise value per step, added to every action dimension alike (the authors' code), instead of one per dimension."""
+    policy_noise_shared: bool = False
+    """One target smoothing noise value per mini-batch, added to every sample and dimension (the authors' code), instead of one per entry."""
+    terminal_at_horizon: bool = False
+    """Store the horizon's end as terminal, so the target does not bootstrap there (the authors' code); off, it is a truncation."""
 
     def __post_init__(self) -> None:
         sizes = self.hidden_sizes
@@ -89,6 +110,24 @@ class TD3Config:
         for name in ("policy_noise", "noise_clip", "expl_noise"):
             _require(self, name, getattr(self, name) >= 0, ">= 0")
         _require(self, "arithmetic", self.arithmetic in ARITHMETICS, f"one of {', '.join(ARITHMETICS)}")
+        _require(self, "start_action_std", self.start_action_std >= 0, ">= 0")
+        _require(self, "learning_starts", self.learning_starts >= 0, ">= 0")
+
+    def stored_terminal(self, terminated: bool, truncated: bool) -> bool:
+        """The done flag a transition is stored with: a true terminal state, and also the
+        horizon's end under ``terminal_at_horizon``."""
+        return bool(terminated or (truncated and self.terminal_at_horizon))
+
+    def learns_at(self, t: int) -> bool:
+        """Whether the loop updates after storing its t-th transition: past the warm-up, and
+        once ``learning_starts`` transitions are stored."""
+        return t > self.start_steps and t >= self.learning_starts
+
+
+#: The authors' TD3 (their main.py and agent.py at 1020b15; rows 4-9 of the book's paper-against-code
+#: table): 256-128 networks and the five deviations above.
+AUTHORS_TD3: dict[str, Any] = {"hidden_sizes": (256, 128), "start_action_std": 0.1, "learning_starts": 1280, "expl_noise_shared": True,
+                               "policy_noise_shared": True, "terminal_at_horizon": True}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -154,6 +193,10 @@ class RunConfig:
     """Torch threads of the training process; float reductions depend on it, so it is part of the run."""
     env_backend: str = "fast"
     """Lift only: fast (robosuite minus repeated per-substep work) or robosuite (unmodified); same numbers, so not part of the run's id."""
+    setting: str = "benchmark"
+    """Lift only: benchmark (robosuite 1.5.2, hard_reset=False) or authors (robosuite 1.4.0 with its hard resets, run by the interpreter of `make setup-authors`; see AUTHORS_SETTING)."""
+    mechanism_at: tuple[int, ...] = ()
+    """Steps at which to log the critics' Q on the evaluation's initial states against their discounted returns, and the dead ReLU units (q_probe.csv, dead_units.csv); changes no number."""
     checkpoint_every: int = 5000
     """Write a resumable checkpoint at the first episode end after every this many steps."""
     td3: TD3Config = field(default_factory=TD3Config)
@@ -166,6 +209,10 @@ class RunConfig:
         _require(self, "env", isinstance(self.env, str) and self.env != "", "a non-empty environment name")
         _require(self, "observation_set", self.observation_set in OBSERVATION_SETS, f"one of {', '.join(OBSERVATION_SETS)}")
         _require(self, "env_backend", self.env_backend in ENV_BACKENDS, f"one of {', '.join(ENV_BACKENDS)}")
+        _require(self, "setting", self.setting in SETTINGS, f"one of {', '.join(SETTINGS)}")
+        _require(self, "mechanism_at", isinstance(self.mechanism_at, (tuple, list)) and all(_is_int(v) and v >= 0 for v in self.mechanism_at),
+                 "a sequence of steps >= 0")  # fmt: skip
+        object.__setattr__(self, "mechanism_at", tuple(sorted(set(self.mechanism_at))))
         for name in ("probe_thresholds", "probe_thresholds_std"):
             value = getattr(self, name)
             _require(self, name, isinstance(value, (tuple, list)) and all(_is_real(v) and math.isfinite(v) and v > 0 for v in value), "a sequence of positive finite radii")
@@ -177,10 +224,19 @@ class RunConfig:
             _require(self, name, getattr(self, name) >= 0, "an integer >= 0")
         _require(self, "seed", 0 <= self.seed < 2**31, "an integer in [0, 2**31)")
         check_env_id(self.env)
+        off = [s for s in self.mechanism_at if s > self.total_steps or not (self.evaluates_at(s) or s == self.total_steps)]
+        _require(self, "mechanism_at", not off, f"steps the run evaluates at, within its budget (not {off})")
         if self.env != "Lift":  # the fixed standardisation is Lift's (eecl_lite/standardization.json)
             _require(self, "probe_thresholds_std", not self.probe_thresholds_std, "empty for environments other than Lift")
             if self.method != "td3" and self.eecl.standardize:
                 raise ConfigError(f"standardize: standardised states exist for Lift only, not {self.env}")
+            _require(self, "setting", self.setting == "benchmark", "benchmark for environments other than Lift (the authors' setting is Lift's)")
+        if self.setting == "authors":  # robosuite 1.4.0 knows other controllers and one observation set, and has no fast backend
+            _require(self, "controller", self.controller in AUTHORS_CONTROLLERS, f"a robosuite 1.4.0 controller in the authors' setting ({', '.join(AUTHORS_CONTROLLERS)})")
+            _require(self, "observation_set", self.observation_set == "robosuite-1.4.0", "robosuite-1.4.0 in the authors' setting (robosuite 1.4.0 builds no other)")
+            _require(self, "env_backend", self.env_backend == "robosuite", "robosuite in the authors' setting (the fast backend is robosuite 1.5.2's)")
+            if self.eecl.standardize and self.method != "td3":
+                raise ConfigError("standardize: the fixed standardisation was measured in the benchmark setting, not the authors'")
 
     def evaluates_at(self, step: int) -> bool:
         """Whether the schedule evaluates after ``step`` environment steps (step 0 always)."""
@@ -303,7 +359,7 @@ def check_env_id(env_id: str) -> None:
 #: or adding one leaves every id as it was.
 IDENTITY_SCHEMA = 1
 #: Fields that cannot change a run's numbers: never part of its identity.
-NOT_IDENTITY = frozenset({"checkpoint_every", "env_backend"})  # env_backend: proven bit-identical (tests/test_fast_lift.py)
+NOT_IDENTITY = frozenset({"checkpoint_every", "env_backend", "mechanism_at"})  # env_backend: proven bit-identical (tests/test_fast_lift.py); mechanism_at only logs
 #: Schema 1's layout: the fields it hashed and the group each sat in.
 _SCHEMA1_GROUPS: dict[str, tuple[str, ...]] = {
     "": ("env", "method", "seed", "total_steps", "eval_every", "eval_episodes", "horizon", "reward_shaping", "control_freq", "controller"),
@@ -311,7 +367,7 @@ _SCHEMA1_GROUPS: dict[str, tuple[str, ...]] = {
             "policy_noise", "noise_clip", "policy_freq", "start_steps", "expl_noise"),
     "eecl": ("threshold", "max_exploration_reward", "reward_decay", "max_states"),
 }  # fmt: skip
-_LIFT_ONLY = ("horizon", "reward_shaping", "control_freq", "controller", "observation_set")
+_LIFT_ONLY = ("horizon", "reward_shaping", "control_freq", "controller", "observation_set", "setting")
 _BONUS_FIELDS = frozenset(_SCHEMA1_GROUPS["eecl"]) | {"standardize"}
 #: Fields added after schema 1, each with its neutral value: the value that computes exactly what
 #: runs computed before the field existed. At that value a field is left out of the identity, so
@@ -326,6 +382,12 @@ ADDED_FIELDS: dict[str, Any] = {
     "torch_threads": 1,  # the committed runs all trained with one torch thread
     "standardize": False,
     "arithmetic": "exact",
+    "setting": "benchmark",
+    "start_action_std": 0.0,
+    "learning_starts": 0,
+    "expl_noise_shared": False,
+    "policy_noise_shared": False,
+    "terminal_at_horizon": False,
 }
 
 

@@ -239,12 +239,12 @@ def rebuild(record: Mapping[str, Any], env: Any, buffer: ReplayBuffer, novelty: 
         for _ in range(length):
             action = actions[t]
             r_e = sum(m.bonus(obs) for m in novelty) if before else 0.0
-            next_obs, reward, terminated, _, _ = env.step(action)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
             if novelty and not before:
                 r_e = sum(m.bonus(next_obs) for m in novelty)
             for probe in probes.values():
                 probe.bonus(next_obs)
-            buffer.add(obs, action, reward + r_e, next_obs, terminated)
+            buffer.add(obs, action, reward + r_e, next_obs, config.td3.stored_terminal(terminated, truncated))
             env_return += reward
             bonus_sum += r_e
             obs, t = next_obs, t + 1

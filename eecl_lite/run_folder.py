@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 __all__ = [
-    "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "RESULT", "RESUME", "FAILED", "LOCK", "LOG_FILES",
+    "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "Q_PROBE", "DEAD_UNITS", "RESULT", "RESUME", "FAILED", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
     "commit", "provenance", "package_versions", "cpu_type", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
 ]  # fmt: skip
@@ -42,6 +42,8 @@ ALGORITHM_VERSION = 2
 
 CONFIG, EVALS, EVAL_EPISODES, EPISODES = "config.json", "evals.csv", "eval_episodes.csv", "episodes.csv"
 STATES, RESULT, FAILED, LOCK = "states.npy", "result.json", "failed.json", ".lock"
+#: The mechanism logs of runs with ``mechanism_at`` (``eecl_lite.mechanism``).
+Q_PROBE, DEAD_UNITS = "q_probe.csv", "dead_units.csv"
 #: An unfinished run's cost so far (step, wall seconds, phase timers, sittings), rewritten at each
 #: checkpoint so the committed logs carry it; result.json replaces it when the run finishes.
 PROGRESS = "progress.json"
@@ -50,7 +52,7 @@ RESUME = "resume.pt"
 #: A file in a store that asks every run training into it to stop at its next checkpoint.
 PAUSE_FILE = ".pause"
 #: The logs a finished run's result.json records the hashes of (those that exist).
-LOG_FILES = (EVALS, EVAL_EPISODES, EPISODES, STATES)
+LOG_FILES = (EVALS, EVAL_EPISODES, EPISODES, STATES, Q_PROBE, DEAD_UNITS)
 
 #: Exit statuses of ``python -m eecl_lite train`` besides 0 (finished) and 2 (bad input).
 EXIT_LOCKED = 75  # another process is training this run (EX_TEMPFAIL)

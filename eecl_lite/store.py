@@ -22,7 +22,7 @@ import pandas as pd
 from eecl_lite import run_folder as rf
 from eecl_lite.config import RunConfig
 
-__all__ = ["run_dir", "config_columns", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
+__all__ = ["interpreter", "run_dir", "config_columns", "is_done", "is_failed", "is_locked", "ensure", "load_evals", "load_episodes", "load_eval_episodes",
            "load_results", "describe", "progress", "verify", "restarts", "rebuilds", "trained_on"]  # fmt: skip
 
 
@@ -50,6 +50,16 @@ def progress(config: RunConfig, store: str | os.PathLike[str]) -> int:
     if (folder / rf.RESULT).exists():
         return int(json.loads((folder / rf.RESULT).read_text())["steps"])
     return rf.last_step(folder)
+
+
+def interpreter(config: RunConfig) -> str:
+    """The Python that trains ``config``: this one, or robosuite 1.4.0's for the authors' setting
+    (robosuite 1.4.0 and 1.5.2 cannot share a process)."""
+    if config.setting == "authors":
+        from eecl_lite.authors_lift import authors_python
+
+        return authors_python()
+    return sys.executable
 
 
 def ensure(
@@ -88,7 +98,7 @@ def ensure(
             config = todo.pop(0)
             log = Path(log_dir or store) / f"{config.run_id()}.log"
             log.parent.mkdir(parents=True, exist_ok=True)
-            cmd = [sys.executable, "-m", "eecl_lite", "train", *config.to_argv(), "--out", str(store), "--no-progress"]
+            cmd = [interpreter(config), "-m", "eecl_lite", "train", *config.to_argv(), "--out", str(store), "--no-progress"]
             if stop_at is not None:
                 cmd += ["--stop-at", str(stop_at)]
             if checkpoint_root is not None:

@@ -144,16 +144,21 @@ class TD3:
         return self.actor(s)[0].numpy()
 
     def explore(self, state: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """pi_phi(s) + N(0, sigma) per action dimension, clipped to the bounds."""
-        noise = rng.normal(0.0, self.config.expl_noise, size=self.action_dim) * self._half_range.numpy()
+        """pi_phi(s) + N(0, sigma) per action dimension (``expl_noise_shared``: one draw for all), clipped to the bounds."""
+        size = None if self.config.expl_noise_shared else self.action_dim  # None: one scalar, broadcast
+        noise = rng.normal(0.0, self.config.expl_noise, size=size) * self._half_range.numpy()
         return np.clip(self.select_action(state) + noise, self.action_low, self.action_high).astype(np.float32)
 
     # -- learning -----------------------------------------------------------------------
     @torch.no_grad()
     def target_q(self, batch: Batch) -> torch.Tensor:
-        """y = r + gamma * not_done * min_i Q'_i(s', pi'(s') + clip(N(0, sigma'), -c, c))."""
+        """y = r + gamma * not_done * min_i Q'_i(s', pi'(s') + clip(N(0, sigma'), -c, c)).
+
+        The noise is drawn per sample and dimension; with ``policy_noise_shared`` (the authors'
+        code) one value serves the whole batch."""
         cfg = self.config
-        noise = (torch.randn_like(batch.action) * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip) * self._half_range
+        draw = torch.randn(()) if cfg.policy_noise_shared else torch.randn_like(batch.action)
+        noise = (draw * cfg.policy_noise).clamp(-cfg.noise_clip, cfg.noise_clip) * self._half_range
         next_action = (self.actor_target(batch.next_state) + noise).clamp(self._low, self._high)
         target_q1, target_q2 = self.critic_target(batch.next_state, next_action)
         return batch.reward + cfg.discount * batch.not_done * torch.min(target_q1, target_q2)

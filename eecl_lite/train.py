@@ -33,7 +33,7 @@ import numpy as np
 import torch
 from threadpoolctl import threadpool_limits
 
-from eecl_lite import checkpoints, portable
+from eecl_lite import checkpoints, mechanism, portable
 from eecl_lite import run_folder as rf
 from eecl_lite.bonus import AUTHORS_SECOND_MODULE, SCORES_STATE_BEFORE_STEP, bonus_modules, probe_modules
 from eecl_lite.config import ConfigError, RunConfig
@@ -71,17 +71,23 @@ class StopRequest:
     signal: int | None = None
 
 
-def evaluate(agent: TD3, env: Any, seed: int, episodes: int) -> tuple[dict[str, float], list[dict[str, Any]]]:
+def evaluate(agent: TD3, env: Any, seed: int, episodes: int,
+             trace: list[tuple[np.ndarray, list[float]]] | None = None) -> tuple[dict[str, float], list[dict[str, Any]]]:  # fmt: skip
     """``episodes`` noise-free episodes, each reset from ``episode_seed(seed, j)``, so every
     evaluation of a run sees the same initial states: their summary and one row per episode.
     ``success_steps`` counts the steps robosuite's ``_check_success`` held; ``longest_success``
-    is its longest unbroken streak (a momentary knock makes a short one)."""
+    is its longest unbroken streak (a momentary knock makes a short one). ``trace``, if given,
+    receives each episode's initial observation and rewards (``eecl_lite.mechanism``)."""
     rows = []
     for j in range(episodes):
         obs, _ = env.reset(seed=episode_seed(seed, j))
+        rewards: list[float] = []
+        if trace is not None:
+            trace.append((obs, rewards))
         ret, length, succ, streak, longest, done = 0.0, 0, 0, 0, 0, False
         while not done:
             obs, reward, terminated, truncated, info = env.step(agent.select_action(obs))
+            rewards.append(float(reward))
             ret += float(reward)
             length += 1
             if info.get("is_success", False):
@@ -184,6 +190,8 @@ class _Run:
         self.eval_episodes: list[dict[str, Any]] = []
         self.episodes: list[dict[str, Any]] = []
         self.states: list[np.ndarray] = []  # the visited-state sample, float16
+        self.q_probe: list[dict[str, Any]] = []  # the mechanism logs (eecl_lite.mechanism)
+        self.dead_units: list[dict[str, Any]] = []
         self.wall = 0.0  # training seconds before this process (resumed runs)
         self.timers = dict.fromkeys(TIMERS, 0.0)
         self.last_checkpoint = 0
@@ -242,7 +250,7 @@ class _Run:
             while not done and self.t < cfg.total_steps:
                 t0 = clock()
                 if self.t < cfg.td3.start_steps:  # purely exploratory warm-up
-                    action = self.rng.uniform(agent.action_low, agent.action_high).astype(np.float32)
+                    action = self._warmup_action()
                 else:
                     action = agent.explore(obs, self.rng)
                     _check_finite(action, "action", self.t)
@@ -259,10 +267,10 @@ class _Run:
                 t4 = clock()
                 if sample_every and self.t % sample_every == 0:
                     self.states.append(obs.astype(np.float16))
-                # A time limit is a truncation: the target still bootstraps from s'.
-                self.buffer.add(obs, action, reward + r_e, next_obs, terminated)
+                # A time limit is a truncation: the target still bootstraps from s' (unless terminal_at_horizon).
+                self.buffer.add(obs, action, reward + r_e, next_obs, cfg.td3.stored_terminal(terminated, truncated))
                 self.t += 1
-                if self.t > cfg.td3.start_steps:
+                if cfg.td3.learns_at(self.t):
                     batch = self.buffer.sample(cfg.td3.batch_size, self.rng)
                     t5 = clock()
                     out = agent.update(batch)
@@ -316,6 +324,14 @@ class _Run:
             bar.close()
         self._finish(clock() - start)
 
+    def _warmup_action(self) -> np.ndarray:
+        """A warm-up action: uniform over the bounds, or (``start_action_std``) Gaussian around their centre."""
+        agent, std = self.agent, self.config.td3.start_action_std
+        if std == 0:
+            return self.rng.uniform(agent.action_low, agent.action_high).astype(np.float32)
+        centre, half = (agent.action_high + agent.action_low) / 2, (agent.action_high - agent.action_low) / 2
+        return np.clip(centre + self.rng.normal(0.0, std, size=agent.action_dim) * half, agent.action_low, agent.action_high).astype(np.float32)
+
     def _bonus(self, state: np.ndarray) -> float:
         """Sum of the bonuses of all bonus modules for ``state`` (one module for the paper)."""
         return sum(m.bonus(state) for m in self.novelty)
@@ -326,12 +342,22 @@ class _Run:
 
     def _evaluate(self) -> None:
         t0 = time.perf_counter()
-        summary, rows = evaluate(self.agent, self.eval_env, self.config.seed + 100, self.config.eval_episodes)
+        cfg = self.config
+        trace: list[tuple[np.ndarray, list[float]]] | None = [] if self.t in cfg.mechanism_at else None
+        summary, rows = evaluate(self.agent, self.eval_env, cfg.seed + 100, cfg.eval_episodes, trace)
         self.timers["eval"] += time.perf_counter() - t0
         self.evals.append({"step": self.t, **summary})
         self.eval_episodes += [{"step": self.t, **r} for r in rows]
         rf.write_csv(self.run_dir / rf.EVALS, self.evals, EVAL_COLUMNS)  # visible while training
         rf.write_csv(self.run_dir / rf.EVAL_EPISODES, self.eval_episodes, EVAL_EPISODE_COLUMNS)
+        if trace is not None:
+            self.q_probe += mechanism.q_probe_rows(self.agent, trace, cfg.td3.discount, self.t)
+            self.dead_units += mechanism.dead_unit_rows(self.agent, self.buffer, self.t, cfg.seed)
+            self._write_mechanism()
+
+    def _write_mechanism(self) -> None:
+        rf.write_csv(self.run_dir / rf.Q_PROBE, self.q_probe, mechanism.Q_PROBE_COLUMNS)
+        rf.write_csv(self.run_dir / rf.DEAD_UNITS, self.dead_units, mechanism.DEAD_UNIT_COLUMNS)
 
     def _status(self, sitting: tuple[float, int], now: float, rebuilding: tuple[int, int] | None = None) -> None:
         """Where the run stands, for the sweep's status view (not a log: it has wall-clock times).
@@ -354,6 +380,8 @@ class _Run:
         rf.write_csv(self.run_dir / rf.EVAL_EPISODES, self.eval_episodes, EVAL_EPISODE_COLUMNS)
         if self.config.state_sample_every:
             rf.atomic_write(self.run_dir / rf.STATES, _npy_bytes(np.asarray(self.states, dtype=np.float16).reshape(len(self.states), -1)))
+        if self.config.mechanism_at:
+            self._write_mechanism()
 
     def _save(self) -> None:
         for name, p in [*self.agent.actor.named_parameters(), *self.agent.critic.named_parameters()]:
@@ -361,6 +389,7 @@ class _Run:
         state = {
             "t": self.t, "episode": self.episode, "wall": self.wall, "timers": self.timers,
             "evals": self.evals, "eval_episodes": self.eval_episodes, "episodes": self.episodes, "states": self.states,
+            "q_probe": self.q_probe, "dead_units": self.dead_units,
             "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
             "novelty": [m.state_dict() for m in self.novelty], "probes": {k: p.state_dict() for k, p in self.probes.items()},
             "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(), "meta": self.meta,
@@ -419,6 +448,7 @@ class _Run:
         self.timers.update(state["timers"])
         self.evals, self.episodes = state["evals"], state["episodes"]
         self.eval_episodes, self.states = state.get("eval_episodes", []), state.get("states", [])
+        self.q_probe, self.dead_units = state.get("q_probe", []), state.get("dead_units", [])
         self.agent.load_state_dict(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
         for module, d in zip(self.novelty, state["novelty"]):

@@ -1,0 +1,223 @@
+"""The paper's own setting: the runs its plan (``book/plan_paper_setting.md``) fixes, and its sweep.
+
+The authors trained on robosuite 1.4.0's Lift with the JOINT_VELOCITY controller and 300-step
+episodes (``config.AUTHORS_SETTING``; ``eecl_lite.authors_lift`` builds it). The plan's arms:
+
+* ``primary``: TD3 and TD3+EECL (the paper's rule: the bonus of s' added once), the paper's TD3,
+  seeds 0-4, ``PRIMARY_STEPS`` each;
+* ``authors-code``: the authors' TD3 (``config.AUTHORS_TD3``) with their bonus
+  (``eecl-authors-code``) and without one, seeds 0-2, ``AUTHORS_CODE_STEPS`` each;
+* ``literal``: the paper's "each task is executed for 5000 time steps", every arm, 5 seeds. The
+  primary runs' and the authors'-code runs' first 5,000 steps are those runs (training never
+  depends on the budget, and every run evaluates at 5,000), so only the authors' arms' seeds 3-4
+  are runs of their own.
+
+Every run evaluates 10 episodes every 5,000 steps to 100,000 and every 20,000 after, so its late
+window (the plan's primary endpoint: the five evaluations ending at the budget) and the
+mechanism steps (``MECHANISM_STEPS`` and the budget) are evaluation steps. The runs go to
+``data/authors`` and train under robosuite 1.4.0's interpreter (``store.interpreter``).
+
+``python -m eecl_lite.paper_setting paper`` trains them (resumable; ``--status``, ``--pause``,
+``--list``), ``paper-smoke`` is the same shape at smoke size for CI, and ``--gate`` prints the
+plan's learning gate, which reads TD3's logs only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from eecl_lite.config import AUTHORS_SETTING, AUTHORS_TD3, RunConfig
+from eecl_lite.store import load_evals
+
+__all__ = ["PROFILES", "STORES", "PaperProfile", "base_config", "runs", "arm", "ARMS", "late_window", "late_window_steps", "Gate",
+           "learning_gate", "PRIMARY_STEPS", "AUTHORS_CODE_STEPS", "LITERAL_STEPS", "MECHANISM_STEPS", "GATE_RETURN", "main"]
+
+ROOT = Path(__file__).resolve().parent.parent
+PRIMARY_STEPS = 500_000
+AUTHORS_CODE_STEPS = 300_000
+#: "Each task is executed for 5000 time steps" (the paper's Section IV).
+LITERAL_STEPS = 5_000
+#: The mechanism logs' steps (``eecl_lite.mechanism``), besides each run's budget.
+MECHANISM_STEPS = (10_000, 25_000, 50_000, 100_000, 200_000)
+#: The learning gate: TD3's late-window mean on seeds 0 and 1, each at least this (of a possible
+#: 300 per episode; the study's 100 of 500, scaled to the shorter episode, is 60).
+GATE_RETURN = 60.0
+#: Evaluations in the late window, the plan's primary endpoint.
+LATE_EVALS = 5
+
+
+@dataclass(frozen=True)
+class PaperProfile:
+    """The sizes of the paper's-setting runs: a profile of the plan (``paper``) or its smoke copy."""
+
+    primary_steps: int
+    authors_code_steps: int
+    literal_steps: int
+    primary_seeds: tuple[int, ...]
+    authors_code_seeds: tuple[int, ...]
+    literal_seeds: tuple[int, ...]
+    eval_every: int
+    early_eval_every: int
+    early_eval_until: int
+    eval_episodes: int
+    mechanism_steps: tuple[int, ...]
+    horizon: int = 300
+    start_steps: int = 1000
+    checkpoint_every: int = 10_000
+    learning_starts: int | None = None
+    """The authors' TD3's learning_starts (None: theirs, 1280); the smoke profile's runs are shorter."""
+
+
+PROFILES: dict[str, PaperProfile] = {
+    "paper": PaperProfile(primary_steps=PRIMARY_STEPS, authors_code_steps=AUTHORS_CODE_STEPS, literal_steps=LITERAL_STEPS,
+                          primary_seeds=(0, 1, 2, 3, 4), authors_code_seeds=(0, 1, 2), literal_seeds=(0, 1, 2, 3, 4),
+                          eval_every=20_000, early_eval_every=5_000, early_eval_until=100_000, eval_episodes=10,
+                          mechanism_steps=MECHANISM_STEPS),  # fmt: skip
+    "paper-smoke": PaperProfile(primary_steps=600, authors_code_steps=400, literal_steps=200, primary_seeds=(0, 1), authors_code_seeds=(0,),
+                                literal_seeds=(0, 1, 2), eval_every=200, early_eval_every=100, early_eval_until=200, eval_episodes=1,
+                                mechanism_steps=(100, 200), horizon=100, start_steps=100, checkpoint_every=100, learning_starts=150),  # fmt: skip
+}
+STORES: dict[str, Path] = {"paper": ROOT / "data" / "authors", "paper-smoke": ROOT / "data" / "smoke-authors"}
+
+#: The plan's arms: (method, whether the TD3 is the authors' variant), named as the pages name them.
+ARMS: dict[str, tuple[str, bool]] = {
+    "TD3": ("td3", False),
+    "TD3+EECL": ("eecl", False),
+    "authors' TD3": ("td3", True),
+    "authors' TD3+EECL (their code)": ("eecl-authors-code", True),
+}
+
+
+def _profile(name: str) -> PaperProfile:
+    if name not in PROFILES:
+        raise ValueError(f"unknown profile {name!r} of the paper's setting: choose one of {', '.join(PROFILES)}")
+    return PROFILES[name]
+
+
+def base_config(profile: str = "paper") -> RunConfig:
+    """The authors' environment with the profile's evaluation schedule and the paper's TD3."""
+    p = _profile(profile)
+    return RunConfig(env="Lift", **{**AUTHORS_SETTING, "horizon": p.horizon}, eval_every=p.eval_every, eval_episodes=p.eval_episodes,
+                     early_eval_every=p.early_eval_every, early_eval_until=p.early_eval_until, probe_thresholds=(0.1,),
+                     state_sample_every=50, checkpoint_every=p.checkpoint_every).replace(start_steps=p.start_steps)  # fmt: skip
+
+
+def arm(name: str, seed: int, total_steps: int, profile: str = "paper") -> RunConfig:
+    """The run of arm ``name`` (``ARMS``) with ``seed`` and budget ``total_steps``."""
+    if name not in ARMS:
+        raise ValueError(f"unknown arm {name!r}: choose one of {', '.join(ARMS)}")
+    p = _profile(profile)
+    method, authors_td3 = ARMS[name]
+    mechanism = tuple(s for s in p.mechanism_steps if s < total_steps) + (total_steps,)
+    config = base_config(profile).replace(method=method, seed=seed, total_steps=total_steps, mechanism_at=mechanism)
+    if authors_td3:
+        td3 = dict(AUTHORS_TD3)
+        if p.learning_starts is not None:
+            td3["learning_starts"] = p.learning_starts
+        config = config.replace(**td3)
+    return config
+
+
+def runs(profile: str = "paper") -> list[tuple[str, RunConfig]]:
+    """The plan's runs as ``(group, config)``, in the order the sweep trains them: the literal
+    budget's own runs (minutes), then the primary pairs seed by seed, then the authors' code."""
+    p = _profile(profile)
+    out: list[tuple[str, RunConfig]] = []
+    own = [s for s in p.literal_seeds if s not in p.authors_code_seeds]
+    for s in own:
+        out += [("literal", arm(a, s, p.literal_steps, profile)) for a in ("authors' TD3", "authors' TD3+EECL (their code)")]
+    for s in p.primary_seeds:
+        out += [("primary", arm(a, s, p.primary_steps, profile)) for a in ("TD3", "TD3+EECL")]
+    for s in p.authors_code_seeds:
+        out += [("authors-code", arm(a, s, p.authors_code_steps, profile)) for a in ("authors' TD3", "authors' TD3+EECL (their code)")]
+    return out
+
+
+def late_window_steps(total_steps: int, eval_every: int, n: int = LATE_EVALS) -> list[int]:
+    """The evaluation steps of the late window: the ``n`` ending at the budget (420k-500k of 500k)."""
+    return [total_steps - k * eval_every for k in range(n - 1, -1, -1)]
+
+
+def late_window(config: RunConfig, store: str | os.PathLike[str], end: int | None = None) -> float | None:
+    """A run's primary endpoint: the mean evaluation return over the late window ending at
+    ``end`` (default: its budget); None while any of those evaluations is missing."""
+    end = config.total_steps if end is None else end
+    try:
+        evals = load_evals([config], store, partial=True)  # an unfinished run's committed prefix counts
+    except FileNotFoundError:  # not started
+        return None
+    by_step = dict(zip(evals["step"].astype(int), evals["return_mean"].astype(float)))
+    window = late_window_steps(end, config.eval_every)
+    if any(s not in by_step for s in window):
+        return None
+    return float(np.mean([by_step[s] for s in window]))
+
+
+@dataclass(frozen=True)
+class Gate:
+    """The plan's learning gate: TD3's late-window means on seeds 0-1 (None: not there yet)."""
+
+    returns: dict[int, float | None]
+    bar: float
+
+    @property
+    def verdict(self) -> str:
+        if any(v is None for v in self.returns.values()):
+            return "waiting"
+        return "passed" if all(v >= self.bar for v in self.returns.values()) else "failed"  # type: ignore[operator]
+
+    def sentence(self) -> str:
+        shown = ", ".join(f"seed {s}: {'not yet' if v is None else f'{v:.1f}'}" for s, v in self.returns.items())
+        return f"Learning gate (TD3 only, late-window mean, each seed at least {self.bar:g}): {self.verdict} ({shown})"
+
+
+def learning_gate(profile: str, store: str | os.PathLike[str]) -> Gate:
+    """The gate, from TD3's logs alone (it never reads TD3+EECL's)."""
+    p = _profile(profile)
+    bar = GATE_RETURN if profile == "paper" else -math.inf
+    return Gate({s: late_window(arm("TD3", s, p.primary_steps, profile), store) for s in p.primary_seeds[:2]}, bar)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m eecl_lite.paper_setting",
+                                     description="Train the runs of the paper's own setting (robosuite 1.4.0; resumable).")  # fmt: skip
+    parser.add_argument("profile", choices=list(PROFILES))
+    parser.add_argument("--workers", type=int, default=2, help="training processes at once (default 2)")
+    parser.add_argument("--store", type=Path, default=None, help="run store (default: the profile's)")
+    parser.add_argument("--checkpoint-dir", type=Path, default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
+    parser.add_argument("--list", action="store_true", help="print the runs and their ids, train nothing")
+    parser.add_argument("--status", action="store_true", help="every run: done / running / paused / orphaned / failed / not started")
+    parser.add_argument("--pause", action="store_true", help="stop every run at its next checkpoint and pack it into <run>/resume.pt")
+    parser.add_argument("--gate", action="store_true", help="print the learning gate (TD3's numbers only)")
+    parser.add_argument("--restart", action="store_true", help="train from step 0 unfinished runs whose logs have no checkpoint here")
+    parser.add_argument("--retry-failed", action="store_true", help="train failed runs again")
+    args = parser.parse_args(argv)
+    from eecl_lite.sweep import pause, print_status, sweep
+
+    store = args.store or STORES[args.profile]
+    if args.pause:
+        return pause(store, args.checkpoint_dir)
+    planned = runs(args.profile)
+    if args.list:
+        for group, c in planned:
+            print(f"{group:13s} {c.run_id()}  {c.total_steps:>7,} steps")
+        return 0
+    if args.gate:
+        print(learning_gate(args.profile, store).sentence())
+        return 0
+    configs = [c for _, c in planned]
+    if args.status:
+        print_status(configs, store, args.checkpoint_dir)
+        return 0
+    return sweep(configs, store, workers=args.workers, checkpoint_root=args.checkpoint_dir, retry_failed=args.retry_failed, restart=args.restart)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
