@@ -8,6 +8,8 @@ chapters:
   - file: book/plan
   - file: book/04_comparison
   - file: book/11_study
+  - file: book/plan_paper_setting
+  - file: book/12_paper_setting
   - file: book/05_ablation_threshold
   - file: book/06_ablation_scale
   - file: book/07_ablation_decay

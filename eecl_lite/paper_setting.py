@@ -33,10 +33,13 @@ from pathlib import Path
 
 import numpy as np
 
-from eecl_lite.config import AUTHORS_SETTING, AUTHORS_TD3, RunConfig
-from eecl_lite.store import load_evals
+import pandas as pd
 
-__all__ = ["PROFILES", "STORES", "PaperProfile", "base_config", "runs", "arm", "ARMS", "late_window", "late_window_steps", "Gate",
+from eecl_lite.config import AUTHORS_SETTING, AUTHORS_TD3, RunConfig
+from eecl_lite.seed_statistics import Comparison, Verdict, compare, upper_bound, verdicts
+from eecl_lite.store import is_done, load_episodes, load_evals, progress
+
+__all__ = ["scores", "arm_of", "primary_family", "authors_code_comparisons", "LEVEL", "PROFILES", "STORES", "PaperProfile", "base_config", "runs", "arm", "ARMS", "late_window", "late_window_steps", "Gate",
            "learning_gate", "PRIMARY_STEPS", "AUTHORS_CODE_STEPS", "LITERAL_STEPS", "MECHANISM_STEPS", "GATE_RETURN", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -81,7 +84,7 @@ PROFILES: dict[str, PaperProfile] = {
                           eval_every=20_000, early_eval_every=5_000, early_eval_until=100_000, eval_episodes=10,
                           mechanism_steps=MECHANISM_STEPS),  # fmt: skip
     "paper-smoke": PaperProfile(primary_steps=600, authors_code_steps=400, literal_steps=200, primary_seeds=(0, 1), authors_code_seeds=(0,),
-                                literal_seeds=(0, 1, 2), eval_every=200, early_eval_every=100, early_eval_until=200, eval_episodes=1,
+                                literal_seeds=(0, 1, 2), eval_every=100, early_eval_every=50, early_eval_until=200, eval_episodes=1,
                                 mechanism_steps=(100, 200), horizon=100, start_steps=100, checkpoint_every=100, learning_starts=150),  # fmt: skip
 }
 STORES: dict[str, Path] = {"paper": ROOT / "data" / "authors", "paper-smoke": ROOT / "data" / "smoke-authors"}
@@ -183,6 +186,125 @@ def learning_gate(profile: str, store: str | os.PathLike[str]) -> Gate:
     p = _profile(profile)
     bar = GATE_RETURN if profile == "paper" else -math.inf
     return Gate({s: late_window(arm("TD3", s, p.primary_steps, profile), store) for s in p.primary_seeds[:2]}, bar)
+
+
+#: The return the plan's "faster convergence" comparison times (the gate's bar).
+LEVEL = GATE_RETURN
+#: The SAC benchmark with this controller (robosuite's own runs, horizon 500, not 300): mean return by step.
+SAC_JOINT_VELOCITY = {100_000: 84.0, 500_000: 122.0, 1_000_000: 221.0, 2_000_000: 263.0}
+
+
+def arm_of(config: RunConfig) -> str:
+    """The plan's name of the arm ``config`` belongs to."""
+    authors_td3 = config.td3.terminal_at_horizon
+    return next(name for name, (method, authors) in ARMS.items() if method == config.method and authors == authors_td3)
+
+
+def _steps_to(evals: pd.DataFrame, level: float, budget: int) -> float:
+    """The first evaluation step whose mean return reaches ``level``, censored at ``budget``."""
+    hit = evals.loc[evals["return_mean"] >= level, "step"]
+    return float(hit.min()) if len(hit) else float(budget)
+
+
+def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) -> pd.DataFrame:
+    """One row per planned run, with every score the plan names that its logs hold so far.
+
+    Columns: ``group``, ``arm``, ``seed``, ``run_id``, ``total_steps``, ``finished``, ``step``
+    (its last evaluation), ``at_5k`` (the literal budget's return), ``late_window``, ``final``
+    (the return at the budget), ``steps_to`` (to ``LEVEL``, censored at the budget),
+    ``novel_per_10k`` (probe at ε = 0.1 over the first 100,000 steps) and ``final_eval`` (the
+    final policy on 100 fixed initial states); NaN where the logs do not reach it yet."""
+    store = STORES[profile] if store is None else store
+    p = _profile(profile)
+    rows = []
+    for group, c in runs(profile):
+        row: dict[str, object] = {"group": group, "arm": arm_of(c), "seed": c.seed, "run_id": c.run_id(), "total_steps": c.total_steps,
+                                  "finished": is_done(c, store), "step": progress(c, store)}  # fmt: skip
+        try:
+            ev = load_evals([c], store, partial=True)
+        except FileNotFoundError:
+            ev = None
+        done = bool(row["finished"])
+        if ev is not None and len(ev):
+            by_step = dict(zip(ev["step"].astype(int), ev["return_mean"].astype(float)))
+            row["at_5k"] = by_step.get(p.literal_steps, np.nan)
+            window = late_window(c, store) if done else None
+            row["late_window"] = np.nan if window is None else window
+            row["final"] = by_step.get(c.total_steps, np.nan)
+            row["steps_to"] = _steps_to(ev, LEVEL, c.total_steps) if done else np.nan
+            reach = min(100_000, c.total_steps)
+            if done or int(row["step"]) >= reach:  # the episodes log is written at checkpoints
+                episodes = load_episodes([c], store, partial=True)
+                first = episodes[episodes["step"] <= reach]
+                row["novel_per_10k"] = float(first["novel_raw_0.1"].sum() / (reach / 10_000))
+        final_csv = Path(store) / c.run_id() / "final_eval.csv"
+        row["final_eval"] = float(pd.read_csv(final_csv)["return"].mean()) if final_csv.exists() else np.nan
+        rows.append(row)
+    columns = ["group", "arm", "seed", "run_id", "total_steps", "finished", "step", "at_5k", "late_window", "final", "steps_to",
+               "novel_per_10k", "final_eval"]  # fmt: skip
+    return pd.DataFrame(rows).reindex(columns=columns)
+
+
+def _paired(table: pd.DataFrame, group: str, a: str, b: str, column: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """Arm a's and arm b's ``column`` on the seeds both finished in ``group`` (None: fewer than two)."""
+    sub = table[(table["group"] == group) & table["finished"]]
+    wide = sub.pivot_table(index="seed", columns="arm", values=column)
+    if a not in wide or b not in wide:
+        return None
+    wide = wide[[a, b]].dropna()
+    return (wide[a].to_numpy(float), wide[b].to_numpy(float)) if len(wide) >= 2 else None
+
+
+#: The secondary family (book/plan_paper_setting.md), with the words each direction earns.
+SECONDARY = {"return at the budget": ("final", ("higher", "lower")), "final policy, 100 initial states": ("final_eval", ("higher", "lower")),
+             f"steps to a return of {LEVEL:g}": ("steps_to", ("slower", "faster")),
+             "novel states per 10k steps (first 100k, ε = 0.1)": ("novel_per_10k", ("more", "fewer"))}  # fmt: skip
+
+
+def primary_family(table: pd.DataFrame, profile: str = "paper") -> dict[str, object] | None:
+    """The plan's primary test, bound and secondary family, once every primary run has finished
+    (None before: the plan fixes the sample). TD3 is a, TD3+EECL is b."""
+    p = _profile(profile)
+    primary = table[table["group"] == "primary"]
+    if not primary["finished"].all():
+        return None
+    pair = _paired(table, "primary", "TD3", "TD3+EECL", "late_window")
+    if pair is None:
+        return None
+    main_cmp = compare(*pair, paired=True, statistic="mean")
+    out: dict[str, object] = {"primary": verdicts({"late-window return": main_cmp})["late-window return"],
+                              "bound": upper_bound(*pair, paired=True, statistic="mean"), "pairs": len(pair[0]),
+                              "seeds": p.primary_seeds}  # fmt: skip
+    family: dict[str, Comparison] = {}
+    words: dict[str, tuple[str, str]] = {}
+    for name, (column, w) in SECONDARY.items():
+        pr = _paired(table, "primary", "TD3", "TD3+EECL", column)
+        if pr is not None:
+            family[name], words[name] = compare(*pr, paired=True, statistic="mean"), w
+    out["secondary"] = verdicts(family, words) if family else {}
+    return out
+
+
+def authors_code_comparisons(table: pd.DataFrame, profile: str = "paper") -> dict[str, Comparison]:
+    """The described comparisons on three seeds (late window at the 300,000-step budget): the
+    authors' code against the authors' TD3, and the authors' TD3 against the paper's TD3 (the
+    primary TD3 runs' window ending at 300,000 steps: the six TD3 deviations jointly)."""
+    p = _profile(profile)
+    out: dict[str, Comparison] = {}
+    done = table[table["finished"]]
+    ours = done[(done["group"] == "authors-code")].pivot_table(index="seed", columns="arm", values="late_window")
+    if {"authors' TD3", "authors' TD3+EECL (their code)"} <= set(ours.columns):
+        both = ours[["authors' TD3", "authors' TD3+EECL (their code)"]].dropna()
+        if len(both) >= 2:
+            out["their bonus on their TD3"] = compare(both.iloc[:, 0], both.iloc[:, 1], paired=True, statistic="mean")
+    store = STORES[profile]
+    paper_td3 = {s: late_window(arm("TD3", s, p.primary_steps, profile), store, end=p.authors_code_steps) for s in p.authors_code_seeds}
+    if "authors' TD3" in ours.columns:
+        seeds = [s for s in p.authors_code_seeds if s in ours.index and np.isfinite(ours.loc[s, "authors' TD3"]) and paper_td3[s] is not None]
+        if len(seeds) >= 2:
+            out["the authors' TD3 against the paper's"] = compare([paper_td3[s] for s in seeds], ours.loc[seeds, "authors' TD3"], paired=True,
+                                                                  statistic="mean")  # fmt: skip
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

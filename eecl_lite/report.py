@@ -890,6 +890,6 @@ def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
     cpus = Counter(cpu for c in configs if (cpu := trained_on(c, store)))
     if cpus:  # bit-reproducible on the CPU type that trained them (chapter 10)
         text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."
-    if not profile.startswith("study"):
+    if not profile.startswith(("study", "paper")):
         text += " No agent learns Lift at this scale; the book's results are the study's (the chapter 'The study: where it stands')."
     return text
