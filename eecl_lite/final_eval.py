@@ -81,11 +81,14 @@ def evaluate_final(run_dir: str | Path, episodes: int = EPISODES) -> dict[str, A
     finally:
         torch.set_num_threads(threads)
         env.close()
-    same_cpu = meta["provenance"]["cpu_type"] == rf.cpu_type()
+    # The logged final evaluation ran where the run's last sitting trained (older runs name only their first machine).
+    sittings = json.loads((run_dir / rf.RESULT).read_text()).get("sittings") or [{}]
+    trained_on = sittings[-1].get("cpu_type") or meta["provenance"].get("cpu_type") or meta["provenance"].get("machine")
+    same_cpu = trained_on == rf.cpu_type()
     matches = [r["return"] for r in replay] == logged["return"].tolist() and [r["longest_success"] for r in replay] == logged["longest_success"].tolist()
     summary = {
         "run_id": config.run_id(), "step": final_step, "policy_file": source, "episodes": episodes, "fixed_seed": FIXED_SEED,
-        "return_mean": float(np.mean([r["return"] for r in rows])), "trained_on": meta["provenance"]["cpu_type"], "evaluated_on": rf.cpu_type(),
+        "return_mean": float(np.mean([r["return"] for r in rows])), "trained_on": trained_on, "evaluated_on": rf.cpu_type(),
         "replay_matches_log": bool(matches), "replay_returns": [r["return"] for r in replay], "logged_returns": logged["return"].tolist(),
         "note": ("the logged final evaluation replayed exactly" if matches else
                  "the replay of the logged final evaluation differs from the log" + ("" if same_cpu else
