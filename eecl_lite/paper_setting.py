@@ -36,7 +36,7 @@ import numpy as np
 import pandas as pd
 
 from eecl_lite.config import AUTHORS_SETTING, AUTHORS_TD3, RunConfig
-from eecl_lite.seed_statistics import Comparison, Verdict, compare, upper_bound, verdicts
+from eecl_lite.seed_statistics import Comparison, compare, upper_bound, verdicts
 from eecl_lite.store import is_done, load_episodes, load_evals, progress
 
 __all__ = ["scores", "arm_of", "primary_family", "authors_code_comparisons", "LEVEL", "PROFILES", "STORES", "PaperProfile", "base_config", "runs", "arm", "ARMS", "late_window", "late_window_steps", "Gate",

@@ -22,6 +22,7 @@ import pandas as pd
 from scipy import stats
 from scipy.integrate import trapezoid
 
+from eecl_lite import seed_statistics
 from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable_effect, paired_min_detectable_effect, performance_profile,
                                       probability_of_improvement, seeds_needed)
 
@@ -617,14 +618,17 @@ def _finite_pairs(a: Sequence[float], b: Sequence[float]) -> tuple[np.ndarray, n
 
 
 def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: bool = True, min_seeds: int = 5) -> dict[str, Any]:
-    """The plan's verdict on method b against a over paired seeds: the IQM difference with its
-    paired bootstrap interval, and "b better" / "b worse" only when the interval excludes zero,
-    else "inconclusive". ``provisional`` when fewer than ``min_seeds`` pairs stand behind it.
-    ``iqm_a`` and ``iqm_b`` are over the same pairs (a pair with a missing score is left out)."""
+    """A verdict on method b against a over paired seeds: the IQM difference with its calibrated
+    paired interval (``seed_statistics.compare``: Yuen's test for dependent trimmed means), and
+    "b better" / "b worse" only when that test rejects, else "inconclusive" (always on fewer than
+    ``seed_statistics.DESCRIPTIVE_BELOW`` pairs, which are described, not tested). ``provisional``
+    when fewer than ``min_seeds`` pairs stand behind it. ``iqm_a`` and ``iqm_b`` are over the same
+    pairs (a pair with a missing score is left out); ``p`` is the test's two-sided p."""
     a, b = _finite_pairs(a, b)
-    d = iqm_difference(a, b, paired=True)
-    verdict = interval_side(d["ci_low"], d["ci_high"], higher_is_better)
-    return {**d, "iqm_a": iqm(a), "iqm_b": iqm(b), "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}
+    c = seed_statistics.compare(a, b, paired=True, statistic="iqm")
+    verdict = interval_side(c.low, c.high, higher_is_better) if not c.descriptive else "inconclusive"
+    return {"diff": c.estimate, "ci_low": c.low, "ci_high": c.high, "p": c.p_value, "method": c.method, "n_a": len(a), "n_b": len(b),
+            "iqm_a": iqm(a), "iqm_b": iqm(b), "verdict": verdict, "pairs": len(a), "provisional": len(a) < min_seeds}  # fmt: skip
 
 
 def paired_t_p(a: Sequence[float], b: Sequence[float]) -> float:
@@ -641,13 +645,12 @@ def paired_t_p(a: Sequence[float], b: Sequence[float]) -> float:
 
 
 def few_pairs_caution(a: Sequence[float], b: Sequence[float], alpha: float = 0.05, fmt: str = "+.1f") -> str:
-    """Why a paired bootstrap interval on few seed pairs can exclude zero while saying little.
-    When every pair moved the same way, so does every resample of them (each order statistic of
-    b stays on the same side of a's), and the interval excludes zero whatever the sizes. Two
-    methods that train alike do that with probability 2 · 0.5^n, which stays at or above
-    ``alpha`` (0.05: up to five pairs), so an exact sign test on so few pairs cannot reach it. On two
-    or three pairs the IQM trims none, so the interval also stays within the differences' range.
-    A sentence for a page where that is the case, else ""; ``fmt`` formats the differences."""
+    """What the signs of few pairs can say, for a page where every pair moved the same way: two
+    methods that train alike do that with probability 2 · 0.5^n, which stays at or above ``alpha``
+    (0.05: up to five pairs), so an exact sign test on so few pairs cannot reach it, and any
+    direction rests on the sizes of the differences (the t-based tests of ``seed_statistics``).
+    On fewer than five pairs the numbers are described, never tested. A sentence, else "";
+    ``fmt`` formats the differences."""
     a, b = _finite_pairs(a, b)
     d = b - a
     n = len(d)
@@ -655,13 +658,12 @@ def few_pairs_caution(a: Sequence[float], b: Sequence[float], alpha: float = 0.0
     if n < 2 or chance < alpha or not (np.all(d > 0) or np.all(d < 0)):
         return ""
     listed = ", ".join(f"{x:{fmt}}" for x in d)
-    if n <= 3:
-        return (f"With {n} pairs the bootstrap can only average their {n} paired differences ({listed}), so its interval "
-                f"lies within their range and excludes zero because every pair moved the same way; two methods that "
-                f"train alike would do that in {chance:.0%} of such experiments.")
-    return (f"All {n} pairs moved the same way ({listed}), so every bootstrap resample of them does too and the interval "
-            f"excludes zero whatever their sizes; two methods that train alike would do that in {chance:.0%} of such "
-            f"experiments, and an exact sign test on {n} pairs cannot reach {alpha:.0%}.")
+    if n < seed_statistics.DESCRIPTIVE_BELOW:
+        return (f"With {n} pairs the numbers are a description, not a test: every pair moved the same way ({listed}), which two "
+                f"methods that train alike would do in {chance:.0%} of such experiments.")
+    return (f"All {n} pairs moved the same way ({listed}); two methods that train alike would do that in {chance:.0%} of such "
+            f"experiments, so an exact sign test on {n} pairs cannot reach {alpha:.0%}, and the direction rests on the sizes of the "
+            "differences, not on their signs alone.")
 
 
 #: A novelty test that finds more than this share of states novel selects nothing: its bonus acts
@@ -707,11 +709,13 @@ DIRECTION = {"better": "EECL helps", "worse": "EECL hurts", "inconclusive": "inc
 class PrimaryComparison:
     """The plan's primary comparison at one budget: TD3 (``td3``) against the paper's TD3+EECL
     (``eecl``), mean evaluation return there on the ``seeds`` both reached, in seed order; the
-    paired IQM difference (TD3+EECL minus TD3) with its paired stratified bootstrap interval, the
-    probability of improvement, and the smallest difference of means these seeds can detect.
-    ``unpaired`` is the interval with runs resampled within each method instead: the plan's text
-    names both ("paired by seed wherever two methods share seeds", "runs resampled within each
-    method"), the verdict uses the pairs, and the page states the other beside it."""
+    IQM difference (TD3+EECL minus TD3) with the registered interval (``ci_low``, ``ci_high``),
+    the probability of improvement over seed pairs, and the smallest difference of means these
+    seeds can detect. The plan registered an unpaired interval ("runs resampled within each
+    method"); ``seed_statistics.compare`` supplies it calibrated (Yuen's trimmed t, since the
+    percentile bootstrap the plan named is too narrow on five runs), and the verdict reads it.
+    ``paired`` is the interval with the seeds paired, which the study's code used for the verdict
+    before 2026-12-24: a deviation from the plan, now stated beside the registered one."""
 
     budget: int
     seeds: tuple[int, ...]
@@ -722,7 +726,8 @@ class PrimaryComparison:
     ci_high: float
     p_improvement: float
     mde: float
-    unpaired: tuple[float, float]
+    paired: tuple[float, float]
+    method: str = "Yuen t (IQM)"
 
     @property
     def direction(self) -> str:
@@ -747,24 +752,23 @@ class PrimaryComparison:
                      "undecided": [f"the learning gate at {self.budget:,} steps is not decided yet"]}.get(gate, []))  # fmt: skip
         return Verdict(None, "", f"No verdict yet ({'; '.join(reasons)}); what the data say so far")
 
-    def _unpaired_reading(self) -> str:
-        """Nothing where the unpaired interval gives the verdict's direction, else which it gives."""
-        other = DIRECTION[interval_side(*self.unpaired)]
+    def _paired_reading(self) -> str:
+        """Nothing where the paired interval gives the verdict's direction, else which it gives."""
+        other = DIRECTION[interval_side(*self.paired)]
         return "" if other == self.direction else f", which would read {other}"
 
     def sentence(self, what: str, verdict: Verdict | str) -> str:
         """The comparison in one paragraph, opening with ``what`` and ``verdict`` in bold."""
         text = (f"**{what}, {self.budget:,} steps. {verdict}** on {len(self.seeds)} paired seeds: IQM TD3 {iqm(self.td3):.1f}, "
-                f"TD3+EECL {iqm(self.eecl):.1f}, difference {self.diff:+.1f} (95% paired stratified bootstrap CI "
-                f"[{self.ci_low:.1f}, {self.ci_high:.1f}]; resampling runs within each method, unpaired, it is "
-                f"[{self.unpaired[0]:.1f}, {self.unpaired[1]:.1f}]{self._unpaired_reading()}); "
-                f"P(TD3+EECL > TD3) = {self.p_improvement:.2f} (rliable's definition: a TD3+EECL run against a TD3 run, over all "
-                f"{len(self.td3) * len(self.eecl)} pairings; on the same seed TD3+EECL scores higher in "
-                f"{int(np.sum(self.eecl > self.td3))} of {len(self.seeds)}). With the two methods' seed-to-seed "
+                f"TD3+EECL {iqm(self.eecl):.1f}, difference {self.diff:+.1f} (95% interval [{self.ci_low:.1f}, {self.ci_high:.1f}], "
+                f"unpaired as the plan registered, by {self.method}; with the seeds paired, the deviation the study's code made, it is "
+                f"[{self.paired[0]:.1f}, {self.paired[1]:.1f}]{self._paired_reading()}); "
+                f"P(TD3+EECL > TD3) = {self.p_improvement:.2f} over the {len(self.seeds)} seed pairs (TD3+EECL scores higher on "
+                f"{int(np.sum(self.eecl > self.td3))} of them). With the two methods' seed-to-seed "
                 f"spreads and this seed count the smallest detectable difference of means (α = 0.05, power 0.8) is {self.mde:.1f} "
                 "by the normal approximation the plan's seed rule uses; a t-test on this few seeds needs a larger one.")
         if len(self.seeds) < PRIMARY_PAIRS:
-            text += f" With {len(self.seeds)} seed pairs the bootstrap interval is little more than the spread of the paired differences."
+            text += f" With {len(self.seeds)} seed pairs the numbers are a description, not a test."
         if self.direction != "inconclusive" and (caution := few_pairs_caution(self.td3, self.eecl)):
             text += f" {caution}"
         if self.budget in SAC_ANCHOR:
@@ -785,11 +789,12 @@ def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | 
     if len(seeds) < 2:
         return None
     a, b = by["td3"].loc[list(seeds)].to_numpy(float), by["eecl"].loc[list(seeds)].to_numpy(float)
-    v = paired_verdict(a, b, min_seeds=PRIMARY_PAIRS)
+    registered = seed_statistics.compare(a, b, paired=False, statistic="iqm")  # the plan: runs of each method apart
+    paired = seed_statistics.compare(a, b, paired=True, statistic="iqm")
     mde = min_detectable_effect(a.std(ddof=1), b.std(ddof=1), len(a), len(b))
-    u = iqm_difference(a, b)  # the same seeds, resampled within each method
-    return PrimaryComparison(budget, seeds, a, b, v["diff"], v["ci_low"], v["ci_high"], probability_of_improvement(a, b), mde,
-                             (u["ci_low"], u["ci_high"]))
+    over_pairs = float(np.mean((b > a) + 0.5 * (b == a)))  # the plan's "over seed pairs"
+    return PrimaryComparison(budget, seeds, a, b, registered.estimate, registered.low, registered.high, over_pairs, mde,
+                             (paired.low, paired.high), registered.method)
 
 
 #: How a page names amendment 2's second analysis (book/plan.md) beside the plan's verdict.
@@ -831,8 +836,8 @@ def extension_comparison(evals: pd.DataFrame, added: Sequence[Any], finished: Se
 
 def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]], alpha: float = 0.05) -> pd.DataFrame:
     """The plan's secondary comparisons as one Holm-corrected family: for each ``name: (a, b)``
-    of paired scores (seed order), the paired IQM difference b - a with its bootstrap interval,
-    a paired t-test's p, Holm's adjusted p across the family, the verdict ("b higher",
+    of paired scores (seed order), the paired IQM difference b - a with its calibrated interval and
+    test (``seed_statistics.compare``), Holm's adjusted p across the family, the verdict ("b higher",
     "b lower" only when the adjusted p is below ``alpha``, else "inconclusive") and, for an
     inconclusive one, ``few_pairs_caution`` (empty unless it applies), and ``mde``: the smallest
     mean difference the test detects with power 0.8 (``paired_min_detectable_effect``, at the
@@ -847,22 +852,24 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
         a, b = _finite_pairs(a, b)
         row: dict[str, Any] = {"comparison": name, "pairs": len(a)}
         if len(a) >= 2:
-            d = iqm_difference(a, b, paired=True)
+            c = seed_statistics.compare(a, b, paired=True, statistic="iqm")  # the interval and its own test, calibrated
             mde = paired_min_detectable_effect(float((b - a).std(ddof=1)), len(a), alpha / len(comparisons))
-            row.update(diff=d["diff"], ci_low=d["ci_low"], ci_high=d["ci_high"], p=paired_t_p(a, b), mde=mde,
-                       p_improvement=probability_of_improvement(a, b))
+            row.update(diff=c.estimate, ci_low=c.low, ci_high=c.high, p=c.p_value, mde=mde, p_improvement=probability_of_improvement(a, b))
         rows.append(row)
     table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p", "mde", "p_improvement"])
     tested = table["p"].notna()
     table["p_holm"] = np.nan
     if tested.any():
         table.loc[tested, "p_holm"] = holm(table["p"].fillna(1.0).to_numpy())[tested.to_numpy()]
+    # the one rule of seed_statistics.verdicts: a direction only where the corrected test rejects, never on a descriptive few pairs
     table["verdict"] = [
-        "not tested (fewer than 2 pairs)" if not np.isfinite(q) else ("b higher" if d > 0 else "b lower") if q < alpha else "inconclusive"
-        for q, d in zip(table["p_holm"].astype(float), table["diff"].astype(float))
+        "not tested (fewer than 2 pairs)" if not np.isfinite(q) else
+        "descriptive" if n < seed_statistics.DESCRIPTIVE_BELOW else
+        ("b higher" if d > 0 else "b lower") if q < alpha else "inconclusive"
+        for q, d, n in zip(table["p_holm"].astype(float), table["diff"].astype(float), table["pairs"])
     ]
     # an inconclusive row whose bootstrap interval clears zero only because its few pairs all moved one way says why
-    table["caution"] = [few_pairs_caution(*pair) if v == "inconclusive" else "" for pair, v in zip(comparisons.values(), table["verdict"])]
+    table["caution"] = [few_pairs_caution(*pair) if not v.startswith(("b higher", "b lower")) else "" for pair, v in zip(comparisons.values(), table["verdict"])]
     return table
 
 

@@ -320,32 +320,35 @@ def test_paired_verdict_gives_each_methods_iqm_over_the_pairs_it_compared():
     assert v["pairs"] == 2 and v["iqm_a"] == 15.0 and v["iqm_b"] == 18.5 and v["diff"] == pytest.approx(3.5)
 
 
-def test_few_pairs_caution_on_two_or_three_pairs_says_the_interval_is_their_range():
+def test_two_or_three_pairs_are_described_never_given_a_direction_and_the_caution_says_so():
     from eecl_lite.report import few_pairs_caution, paired_verdict
 
     for a, b in [([10.0, 20.0], [37.4, 86.9]), ([5.0, 9.0, 1.0], [3.0, 2.0, 0.5])]:
-        d, v = np.subtract(b, a), paired_verdict(a, b)
-        assert d.min() <= v["ci_low"] and v["ci_high"] <= d.max()  # the claim the sentence makes, checked on the bootstrap
-        assert v["verdict"] != "inconclusive" and f"{2 * 0.5 ** len(a):.0%}" in few_pairs_caution(a, b)
-    assert (v2 := paired_verdict([10.0, 20.0], [37.4, 86.9]))["ci_low"] == 27.4 and v2["ci_high"] == 66.9  # two pairs: exactly their range
-    assert few_pairs_caution([10.0, 20.0], [15.0, 12.0]) == ""  # the pairs disagree: the interval spans zero
+        v = paired_verdict(a, b)
+        assert v["verdict"] == "inconclusive" and v["provisional"]  # described, not tested (seed_statistics.DESCRIPTIVE_BELOW)
+        caution = few_pairs_caution(a, b)
+        assert caution.startswith(f"With {len(a)} pairs the numbers are a description") and f"{2 * 0.5 ** len(a):.0%}" in caution
+    assert few_pairs_caution([10.0, 20.0], [15.0, 12.0]) == ""  # the pairs disagree
     assert few_pairs_caution([1.0, 2.0, 3.0], [2.0, 3.0, 2.5]) == ""  # three pairs, one against the others
     assert few_pairs_caution([1.0, 2.0], [1.0, 3.0]) == ""  # a pair that did not move
-    assert few_pairs_caution([1.0], [2.0]) == ""  # one pair: no interval to explain
+    assert few_pairs_caution([1.0], [2.0]) == ""  # one pair: nothing to say
     assert few_pairs_caution([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]) == ""  # six pairs: a sign test reaches 3%
     assert few_pairs_caution([1.0, np.nan, 2.0], [2.0, 5.0, 3.0]).startswith("With 2 pairs")  # a missing score is no pair
 
 
-def test_five_pairs_that_all_moved_one_way_clear_zero_whatever_their_sizes_and_the_caution_says_so():
+def test_five_pairs_get_a_direction_only_where_the_calibrated_paired_test_rejects():
     from eecl_lite.report import few_pairs_caution, paired_verdict
+    from eecl_lite.seed_statistics import compare
 
     td3 = [100.0, 300.0, 50.0, 250.0, 120.0]
-    for shift in ([-1.0, -0.5, -2.0, -0.1, -0.3], [-90.0, -250.0, -1.0, -200.0, -60.0]):  # tiny or large, all one way
-        eecl = list(np.add(td3, shift))
-        assert paired_verdict(td3, eecl)["ci_high"] < 0  # every resample is negative: the interval clears zero
-        caution = few_pairs_caution(td3, eecl)
-        assert caution.startswith("All 5 pairs moved the same way") and "6% of such experiments" in caution
-    assert few_pairs_caution(td3[:4], list(np.add(td3[:4], 1.0))).startswith("All 4 pairs")  # 12%: still cannot reach 5%
+    steady = list(np.add(td3, [-10.0, -11.0, -9.5, -10.5, -10.2]))  # a consistent loss: the test rejects
+    erratic = list(np.add(td3, [-90.0, -250.0, -1.0, -200.0, -60.0]))  # all one way, but of wildly varying size
+    for eecl in (steady, erratic):
+        v, c = paired_verdict(td3, eecl), compare(td3, eecl, paired=True, statistic="iqm")
+        assert (v["verdict"] == "worse") == c.rejects and (v["ci_high"] < 0) == (c.p_value < 0.05)
+        assert few_pairs_caution(td3, eecl).startswith("All 5 pairs moved the same way") and "6% of such experiments" in few_pairs_caution(td3, eecl)
+    assert paired_verdict(td3, steady)["verdict"] == "worse"
+    assert few_pairs_caution(td3[:4], list(np.add(td3[:4], 1.0))).startswith("With 4 pairs")  # 12%: still cannot reach 5%
     assert few_pairs_caution(td3, [99.0, 290.0, 51.0, 240.0, 110.0]) == ""  # one pair rose: no caution
 
 
@@ -408,12 +411,12 @@ def test_each_test_of_a_family_states_its_probability_of_improvement_and_none_wi
     assert np.isnan(table.loc["lonely", "p_improvement"])
 
 
-def test_the_family_says_why_an_inconclusive_interval_clear_of_zero_is_only_the_pairs_range():
+def test_the_family_says_what_few_pairs_that_all_moved_one_way_can_say():
     from eecl_lite.report import few_pairs_caution, holm_family
 
     a, b = [50.0, 80.0], [20.0, 70.0]  # both pairs fell, by 30 and 10: the interval is [-30, -10], the t-test weak
     table = holm_family({"two pairs, same way": (a, b), "two pairs, both ways": (a, [60.0, 70.0])}).set_index("comparison")
-    assert table.loc["two pairs, same way", "verdict"] == "inconclusive" and table.loc["two pairs, same way", "ci_high"] < 0
+    assert table.loc["two pairs, same way", "verdict"] == "descriptive"
     assert table.loc["two pairs, same way", "caution"] == few_pairs_caution(a, b) != ""
     assert table.loc["two pairs, both ways", "caution"] == ""  # one rose, one fell: nothing to explain
 
@@ -423,13 +426,16 @@ def _evals(scores: dict[str, dict[int, float]], step: int = 500) -> pd.DataFrame
 
 
 def test_the_primary_comparison_pairs_seeds_and_names_a_direction_only_when_the_interval_excludes_zero():
-    from eecl_lite.report import iqm_difference, primary_comparison
+    from eecl_lite.report import iqm, primary_comparison
+    from eecl_lite.seed_statistics import compare
 
     td3 = {0: 10.0, 1: 20.0, 2: 30.0, 3: 40.0, 4: 50.0}
-    better = {s: v + 10 + s for s, v in td3.items()} | {7: 999.0}  # seed 7 has no TD3 run: not paired
+    better = {s: v + 100 + s for s, v in td3.items()} | {7: 999.0}  # seed 7 has no TD3 run: not paired
     result = primary_comparison(_evals({"td3": td3, "eecl": better}), 500)
     assert result.seeds == (0, 1, 2, 3, 4) and result.direction == "EECL helps"
-    assert result.diff == iqm_difference(list(td3.values()), [better[s] for s in td3], paired=True)["diff"]
+    assert result.diff == iqm([better[s] for s in td3]) - iqm(list(td3.values()))
+    registered = compare(list(td3.values()), [better[s] for s in td3], paired=False, statistic="iqm")  # the plan's unpaired interval
+    assert (result.ci_low, result.ci_high) == (registered.low, registered.high) and result.method == registered.method
     assert result.verdict("passed", 200).text == "EECL helps" and result.verdict("passed", 200).claim == "supported"
     assert result.verdict(None, 200).text.startswith("No verdict (an early view)") and result.verdict(None, 200).decided is None
     moved = result.verdict("failed", 200)  # a headline moved past the first budget states the failed gate beside it
@@ -439,11 +445,11 @@ def test_the_primary_comparison_pairs_seeds_and_names_a_direction_only_when_the_
     assert "failed" in planned.text and planned.text.startswith("No verdict yet") and planned.claim == "not decided yet"
     four = primary_comparison(_evals({"td3": td3, "eecl": {s: better[s] for s in range(4)}}), 500)
     assert "the plan asks for 5 seed pairs, not 4" in four.verdict("passed", 200).text and four.verdict("passed", 200).decided is None
-    assert "little more than the spread" in four.sentence("x", "y") and "SAC" not in four.sentence("x", "y")
+    assert "a description, not a test" in four.sentence("x", "y") and "SAC" not in four.sentence("x", "y")
     mixed = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 12.0, 2: 35.0, 3: 33.0, 4: 58.0}}), 500)
     assert mixed.direction == "inconclusive" and mixed.verdict("passed", 200).text == "Inconclusive"
-    said = mixed.sentence("x", "y")  # the same-seed count (seeds 0, 2 and 4) beside rliable's all-pairings probability
-    assert "over all 25 pairings; on the same seed TD3+EECL scores higher in 3 of 5" in said
+    said = mixed.sentence("x", "y")  # the probability of improvement over the seed pairs (seeds 0, 2 and 4 rose), as the plan says
+    assert "P(TD3+EECL > TD3) = 0.60 over the 5 seed pairs (TD3+EECL scores higher on 3 of them)" in said
     assert "the two methods' seed-to-seed spreads" in said
     assert mixed.verdict("passed", 200).claim == "not shown"
     worse = primary_comparison(_evals({"eecl": td3, "td3": better}), 500)
@@ -593,7 +599,7 @@ def test_the_extension_is_analysed_once_every_added_run_has_ended_and_says_where
 
     td3 = {s: 10.0 * (s + 1) for s in range(10)}
     added = [SimpleNamespace(method=m, seed=s, run_id=lambda m=m, s=s: f"Lift-{m}-s{s}") for s in range(5, 10) for m in ("td3", "eecl")]
-    better = _evals({"td3": td3, "eecl": {s: v + 10 + s for s, v in td3.items()}})
+    better = _evals({"td3": td3, "eecl": {s: v + 100 + s for s, v in td3.items()}})
     waiting, direction = extension_comparison(better, added, added[:9], [], 500, "passed", 200, "inconclusive")
     assert waiting.startswith("**Extension (amendment 2): not analysed yet.** 9 of its 10 runs (seeds 5-9) have finished;")
     assert "IQM" not in waiting and direction is None  # no running look: no number before the last added run has ended
@@ -614,17 +620,18 @@ def test_the_extension_is_analysed_once_every_added_run_has_ended_and_says_where
         extension_comparison(plan_only, added, added, [], 500, "passed", 200, "EECL helps")
 
 
-def test_the_primary_comparison_states_the_unpaired_interval_beside_the_paired_one_and_when_it_reads_otherwise():
-    from eecl_lite.report import few_pairs_caution, iqm_difference, primary_comparison
+def test_the_primary_comparison_states_the_paired_interval_beside_the_registered_one_and_when_it_reads_otherwise():
+    from eecl_lite.report import primary_comparison
+    from eecl_lite.seed_statistics import compare
 
     td3 = {0: 10.0, 1: 200.0, 2: 30.0, 3: 400.0, 4: 50.0}  # a wide seed-to-seed spread that pairing removes
     eecl = {s: v + 20 + s for s, v in td3.items()}
     result = primary_comparison(_evals({"td3": td3, "eecl": eecl}), 500)
-    u = iqm_difference(list(td3.values()), list(eecl.values()))
-    assert result.unpaired == (u["ci_low"], u["ci_high"]) and result.unpaired[0] < 0 < result.ci_low
+    paired = compare(list(td3.values()), list(eecl.values()), paired=True, statistic="iqm")
+    assert result.paired == (paired.low, paired.high) and result.paired[0] > 0 and result.direction == "inconclusive"
     said = result.sentence("x", "y")
-    assert f"unpaired, it is [{u['ci_low']:.1f}, {u['ci_high']:.1f}], which would read inconclusive)" in said
-    assert said.endswith(" " + few_pairs_caution(list(td3.values()), list(eecl.values())))  # every pair rose: said beside it
+    assert "unpaired as the plan registered" in said
+    assert f"it is [{paired.low:.1f}, {paired.high:.1f}], which would read EECL helps)" in said
     same = primary_comparison(_evals({"td3": td3, "eecl": {0: 15.0, 1: 150.0, 2: 35.0, 3: 420.0, 4: 40.0}}), 500)
     assert same.direction == "inconclusive" and "which would read" not in same.sentence("x", "y")
 

@@ -1,0 +1,142 @@
+"""The book's answer, claim by claim, in both settings: the table the introduction opens with.
+
+The paper claims three things for TD3+EECL over TD3: a higher return, faster convergence and more
+exploration. For each, in the study's benchmark setting, the TD3/TD3+EECL pairs of every seed the
+study finished at 500,000 steps (the plan's five and amendment 2's five more) are compared with
+``seed_statistics.compare`` and worded by ``seed_statistics.verdicts`` (Holm across the three):
+
+* return: the mean of the five evaluations from 420k to 500k steps (a post-hoc endpoint, less
+  noisy than one evaluation), with the one-sided 95% bound on EECL's benefit; the plan's own
+  registered verdict (five pairs, the IQM at 500k) is stated beside it;
+* convergence: steps to a mean evaluation return of 100, censored at the budget;
+* exploration: novel states per 10,000 steps at the paper's ε = 0.1 on raw states (the probe
+  memory, which pays nothing, so TD3 is measured the same way).
+
+``python -m eecl_lite.answer`` prints the table. In the paper's own setting the same is computed once its primary runs have ended
+(``paper_setting.primary_family``); until then the row says how far they are.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from eecl_lite import paper_setting
+from eecl_lite.experiments import STORES, current_study_runs, headline_budget, primary_runs
+from eecl_lite.report import HELD_STEPS, held_success, novel_rate, primary_comparison, steps_to
+from eecl_lite.seed_statistics import compare, upper_bound, verdicts
+from eecl_lite.store import is_done, load_episodes, load_eval_episodes, load_evals
+
+__all__ = ["Answer", "study_answer", "answer_table", "LEVEL", "main"]
+
+#: The study's convergence level (book/plan.md: steps to a mean evaluation return of 100).
+LEVEL = 100.0
+#: The words each claim's direction earns (TD3+EECL minus TD3).
+WORDS = {"higher return": ("higher", "lower"), "faster convergence": ("slower", "faster"), "more exploration": ("more", "fewer")}
+
+
+@dataclass(frozen=True)
+class Answer:
+    """One setting's answer: per claim, the verdict's word and the numbers behind it."""
+
+    rows: dict[str, str]
+    pairs: int
+    registered: str
+
+
+def _late_window(evals: pd.DataFrame, end: int, every: int) -> pd.Series:
+    window = [end - k * every for k in range(4, -1, -1)]
+    return evals[evals["step"].isin(window)].groupby("run_id")["return_mean"].mean()
+
+
+def study_answer(store: str | os.PathLike[str] | None = None, profile: str = "study") -> Answer | None:
+    """The study's answer on every finished seed pair at its headline budget (None: no pair yet)."""
+    store = STORES[profile] if store is None else store
+    budget = headline_budget(profile, store)
+    planned = primary_runs(profile, store) + [c for g, c in current_study_runs(profile, store) if g == "extension"]
+    done = [c for c in planned if is_done(c, store) and c.total_steps == budget]
+    seeds = sorted({c.seed for c in done if c.method == "td3"} & {c.seed for c in done if c.method == "eecl"})
+    if len(seeds) < 2:
+        return None
+    pairs = {m: [next(c for c in done if c.method == m and c.seed == s) for s in seeds] for m in ("td3", "eecl")}
+    evals = load_evals(pairs["td3"] + pairs["eecl"], store)
+    every = pairs["td3"][0].eval_every
+    late = _late_window(evals, budget, every)
+    scores = {m: np.array([late[c.run_id()] for c in pairs[m]]) for m in pairs}
+    reach = {m: np.array([np.nan_to_num(steps_to(evals[evals["run_id"] == c.run_id()], LEVEL), nan=budget) for c in pairs[m]]) for m in pairs}
+    episodes = load_episodes(pairs["td3"] + pairs["eecl"], store)
+    column = "novel_raw_0.1"
+    novel = {m: novel_rate(episodes, column, run_ids=[c.run_id() for c in pairs[m]]).to_numpy() for m in pairs}
+    family = {"higher return": compare(scores["td3"], scores["eecl"], paired=True, statistic="mean"),
+              "faster convergence": compare(reach["td3"], reach["eecl"], paired=True, statistic="mean"),
+              "more exploration": compare(novel["td3"], novel["eecl"], paired=True, statistic="mean")}  # fmt: skip
+    said = verdicts(family, WORDS)
+    held = held_success(load_eval_episodes(pairs["td3"] + pairs["eecl"], store))
+    held = held[held["step"] == budget].groupby("method")["held"].mean()
+    bound = upper_bound(scores["td3"], scores["eecl"], paired=True, statistic="mean")
+    c = said["higher return"].comparison
+    plan = primary_comparison(evals[evals["seed"].isin(sorted({k.seed for k in primary_runs(profile, store)}))], budget)
+    registered = (f"the plan's registered verdict ({len(plan.seeds)} pairs, IQM at {budget:,}): {plan.direction}, "
+                  f"{plan.diff:+.1f} [{plan.ci_low:.1f}, {plan.ci_high:.1f}]") if plan is not None else "the plan's verdict: not computable"  # fmt: skip
+    rows = {
+        "higher return": (f"**{said['higher return'].word}**: {c.estimate:+.1f} [{c.low:.1f}, {c.high:.1f}] late-window return; "
+                          f"EECL raises it by at most {bound:.1f} (one-sided 95%)"),
+        "faster convergence": (f"**{said['faster convergence'].word}**: {said['faster convergence'].comparison.estimate:+,.0f} steps to a return "
+                               f"of {LEVEL:g} [{said['faster convergence'].comparison.low:+,.0f}, {said['faster convergence'].comparison.high:+,.0f}]"),
+        "more exploration": (f"**{said['more exploration'].word}**: {said['more exploration'].comparison.estimate:+,.0f} novel states per 10k steps "
+                             f"[{said['more exploration'].comparison.low:+,.0f}, {said['more exploration'].comparison.high:+,.0f}]"),
+        "held success": f"TD3 {100 * held.get('td3', np.nan):.0f}%, TD3+EECL {100 * held.get('eecl', np.nan):.0f}% of final episodes held ≥ {HELD_STEPS} steps",
+    }  # fmt: skip
+    return Answer(rows, len(seeds), registered)
+
+
+def _paper_answer(profile: str) -> dict[str, str]:
+    table = paper_setting.scores(profile)
+    primary = table[table["group"] == "primary"]
+    family = paper_setting.primary_family(table, profile)
+    if family is None:
+        state = f"running: {int(primary['finished'].sum())} of {len(primary)} primary runs finished"
+        return dict.fromkeys([*WORDS, "held success"], state)
+    v, sec = family["primary"], family["secondary"]
+    c = v.comparison
+    rows = {"higher return": f"**{v.word}**: {c.estimate:+.1f} [{c.low:.1f}, {c.high:.1f}]; at most {family['bound']:.1f} (one-sided 95%)"}
+    for claim, name in (("faster convergence", f"steps to a return of {paper_setting.LEVEL:g}"),
+                        ("more exploration", "novel states per 10k steps (first 100k, ε = 0.1)")):  # fmt: skip
+        s = sec.get(name)
+        rows[claim] = f"**{s.word}**: {s.comparison.estimate:+,.1f} [{s.comparison.low:+,.1f}, {s.comparison.high:+,.1f}]" if s else "not computable"
+    rows["held success"] = "see the page"
+    return rows
+
+
+def answer_table(study_profile: str = "study", paper_profile: str = "paper") -> tuple[pd.DataFrame, Answer | None]:
+    """The introduction's table: one row per claim, one column per setting."""
+    study = study_answer(profile=study_profile)
+    paper = _paper_answer(paper_profile)
+    rows = [{"the paper's claim": claim,
+             f"benchmark setting (robosuite 1.5.2, OSC_POSE, {study.pairs if study else 0} seed pairs, 500k steps)":
+                 study.rows[claim] if study else "no finished pair",
+             "the paper's own setting (robosuite 1.4.0, JOINT_VELOCITY, 300-step episodes)": paper[claim]}
+            for claim in [*WORDS, "held success"]]  # fmt: skip
+    return pd.DataFrame(rows), study
+
+
+def main() -> int:
+    """Print the answer table (the README's and the introduction's numbers)."""
+    import warnings
+
+    warnings.filterwarnings("ignore")
+    table, study = answer_table()
+    for row in table.itertuples(index=False):
+        print(f"{row[0]}:")
+        for column, value in zip(table.columns[1:], row[1:]):
+            print(f"  {column}: {str(value).replace('**', '')}")
+    if study is not None:
+        print(study.registered)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
