@@ -129,8 +129,10 @@ book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.js
 # The study's page reads the committed prefix of unfinished runs too, and every results page
 # says how far each unfinished run has logged (report.page_note; chapter 10's table of runs).
 $(addprefix book/,$(addsuffix .ipynb,03_eecl 04_comparison 08_paper_vs_code 10_reproducing 11_study $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
-# The paper's-setting page reads its own store, finished runs and unfinished ones alike.
-book/12_paper_setting.ipynb: $(wildcard data/authors/*/evals.csv data/authors/*/result.json data/authors/*/final_eval.csv)
+# The paper's-setting page reads its own store, finished runs and unfinished ones alike; the
+# intro's answer reads both stores, and the study's post-hoc rows the final policies' evaluations.
+book/12_paper_setting.ipynb book/01_intro.ipynb: $(wildcard data/authors/*/evals.csv data/authors/*/result.json data/authors/*/final_eval.csv)
+book/11_study.ipynb: $(wildcard data/runs/*/final_eval.csv)
 # The reproducing page tables every other chapter's execution time, so it runs after them.
 book/10_reproducing.ipynb: $(filter-out book/10_reproducing.ipynb,$(EXECUTED))
 # The performance page plots the benchmarks' results.

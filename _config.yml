@@ -5,7 +5,7 @@ author: The eecl_lite developers
 copyright: "2026"
 logo: ""
 only_build_toc_files: true
-exclude_patterns: [".venv/*", "_build/*", ".pytest_cache/*", "**/.pytest_cache/*", "data/*", "benchmarks/*", "tests/*", "book/chapters/*", "book/_smoke/*", "**.ipynb_checkpoints"]
+exclude_patterns: [".venv/*", ".venv-authors/*", "_build/*", ".pytest_cache/*", "**/.pytest_cache/*", "data/*", "benchmarks/*", "tests/*", "book/chapters/*", "book/_smoke/*", "**.ipynb_checkpoints"]
 
 execute:
   execute_notebooks: "off"   # papermill already ran them against the run store

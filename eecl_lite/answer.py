@@ -30,7 +30,7 @@ from eecl_lite.report import HELD_STEPS, held_success, novel_rate, primary_compa
 from eecl_lite.seed_statistics import compare, upper_bound, verdicts
 from eecl_lite.store import is_done, load_episodes, load_eval_episodes, load_evals
 
-__all__ = ["Answer", "study_answer", "answer_table", "LEVEL", "main"]
+__all__ = ["Answer", "study_answer", "answer_table", "post_hoc", "sign_test", "LEVEL", "main"]
 
 #: The study's convergence level (book/plan.md: steps to a mean evaluation return of 100).
 LEVEL = 100.0
@@ -91,6 +91,58 @@ def study_answer(store: str | os.PathLike[str] | None = None, profile: str = "st
         "held success": f"TD3 {100 * held.get('td3', np.nan):.0f}%, TD3+EECL {100 * held.get('eecl', np.nan):.0f}% of final episodes held ≥ {HELD_STEPS} steps",
     }  # fmt: skip
     return Answer(rows, len(seeds), registered)
+
+
+def sign_test(a: np.ndarray, b: np.ndarray) -> tuple[int, int, float]:
+    """The exact two-sided sign test of b against a: (pairs where b is higher, pairs that differ, p)."""
+    from scipy import stats
+
+    d = np.asarray(b, float) - np.asarray(a, float)
+    up, n = int((d > 0).sum()), int((d != 0).sum())
+    return up, n, float(stats.binomtest(up, n, 0.5).pvalue) if n else 1.0
+
+
+def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study") -> pd.DataFrame:
+    """The post-hoc analyses of issue 42 on every finished seed pair at the headline budget, each
+    labelled as not pre-registered: the late-window mean, the final policy on 100 fixed initial
+    states (where ``final_eval.csv`` exists for every pair), the area under the curve (mean over
+    evaluations after step 0), steps to a return of 100 (censored at the budget) and the return at
+    100k. Each row: the paired t interval (``compare``), the exact sign test, Holm across the rows."""
+    from pathlib import Path
+
+    from eecl_lite.seed_statistics import holm
+
+    store = STORES[profile] if store is None else store
+    budget = headline_budget(profile, store)
+    planned = primary_runs(profile, store) + [c for g, c in current_study_runs(profile, store) if g == "extension"]
+    done = [c for c in planned if is_done(c, store) and c.total_steps == budget]
+    seeds = sorted({c.seed for c in done if c.method == "td3"} & {c.seed for c in done if c.method == "eecl"})
+    if len(seeds) < 2:
+        return pd.DataFrame()
+    pairs = {m: [next(c for c in done if c.method == m and c.seed == s) for s in seeds] for m in ("td3", "eecl")}
+    evals = load_evals(pairs["td3"] + pairs["eecl"], store)
+    late = _late_window(evals, budget, pairs["td3"][0].eval_every)
+    of = lambda c: evals[evals["run_id"] == c.run_id()]  # noqa: E731
+    metrics = {
+        "late-window mean (420k-500k)": lambda c: late[c.run_id()],
+        "area under the curve (mean over evaluations after step 0)": lambda c: of(c).query("step > 0")["return_mean"].mean(),
+        f"steps to a return of {LEVEL:g} (censored at {budget:,})": lambda c: np.nan_to_num(steps_to(of(c), LEVEL), nan=budget),
+        "return at 100k": lambda c: of(c).set_index("step")["return_mean"].get(100_000, np.nan),
+    }  # fmt: skip
+    final = [Path(store) / c.run_id() / "final_eval.csv" for m in pairs for c in pairs[m]]
+    if all(f.exists() for f in final):
+        metrics["final policy on 100 fixed initial states"] = lambda c: pd.read_csv(Path(store) / c.run_id() / "final_eval.csv")["return"].mean()
+    rows = []
+    for name, f in metrics.items():
+        a, b = np.array([f(c) for c in pairs["td3"]], float), np.array([f(c) for c in pairs["eecl"]], float)
+        c = compare(a, b, paired=True, statistic="mean")
+        up, n, p_sign = sign_test(a, b)
+        rows.append({"analysis (post hoc)": name, "pairs": len(a), "TD3 mean": a.mean(), "TD3+EECL mean": b.mean(), "difference": c.estimate,
+                     "95% interval (paired t)": f"[{c.low:.1f}, {c.high:.1f}]", "p (paired t)": c.p_value,
+                     "TD3+EECL higher on": f"{up} of {n}", "p (exact sign test)": p_sign})  # fmt: skip
+    table = pd.DataFrame(rows)
+    table["p (t), Holm"] = holm(table["p (paired t)"].to_numpy())
+    return table
 
 
 def _paper_answer(profile: str) -> dict[str, str]:

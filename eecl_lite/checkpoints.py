@@ -24,6 +24,7 @@ from typing import Any
 
 import torch
 
+from eecl_lite import run_folder as rf
 from eecl_lite.run_folder import atomic_write
 
 __all__ = ["checkpoint_root", "checkpoint_dir", "exists", "files", "save", "load_latest", "adopt_legacy", "discard", "KEEP"]
@@ -109,7 +110,7 @@ def load_latest(folder: Path) -> tuple[dict[str, Any] | None, Path | None, list[
 
 def adopt_legacy(run_dir: Path, folder: Path) -> Path | None:
     """Move a checkpoint kept in the run folder by earlier versions (``checkpoint.pt``) into ``folder``."""
-    legacy = run_dir / "checkpoint.pt"
+    legacy = run_dir / rf.LEGACY_CHECKPOINT
     if not legacy.exists():
         return None
     state = torch.load(legacy, weights_only=False, map_location="cpu")

@@ -43,7 +43,7 @@ def orphaned_at(config: RunConfig, store: str | os.PathLike[str], checkpoint_roo
     process is training it, it finished or failed, or restarting it loses nothing
     (``run_folder.orphan_step``)."""
     folder = run_dir(config, store)
-    if checkpoints.exists(checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)) or (folder / "checkpoint.pt").exists() \
+    if checkpoints.exists(checkpoints.checkpoint_dir(store, config.run_id(), checkpoint_root)) or (folder / rf.LEGACY_CHECKPOINT).exists() \
             or portable.exists(folder):  # a portable checkpoint rebuilds a full one
         return 0
     if is_locked(config, store) or is_done(config, store) or is_failed(config, store):  # done last: a finishing run drops its checkpoints first
@@ -151,7 +151,7 @@ def status(runs: Sequence[RunConfig], store: str | os.PathLike[str], checkpoint_
     run rebuilding its portable checkpoint, the step it was packed at)."""
     rows = []
     for c in runs:
-        live = checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root) / "status.json"
+        live = checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root) / rf.STATUS
         info = json.loads(live.read_text()) if live.exists() else {}
         if "rebuilding_to" in info and not is_locked(c, store):
             info = {}  # a rebuild that was stopped: the logs say where the run stands

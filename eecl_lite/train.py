@@ -369,9 +369,9 @@ class _Run:
         if rebuilding is not None:
             status["rebuilding_to"] = rebuilding[1]
         self.ckpt_dir.mkdir(parents=True, exist_ok=True)
-        tmp = self.ckpt_dir / "status.json.tmp"
+        tmp = self.ckpt_dir / (rf.STATUS + ".tmp")
         tmp.write_text(json.dumps(status))
-        os.replace(tmp, self.ckpt_dir / "status.json")  # readers never see half a file
+        os.replace(tmp, self.ckpt_dir / rf.STATUS)  # readers never see half a file
 
     # -- persistence --------------------------------------------------------------------
     def _write_logs(self) -> None:
@@ -470,7 +470,7 @@ class _Run:
     def _finish(self, wall: float) -> None:
         self._write_logs()
         (self.run_dir / rf.PROGRESS).unlink(missing_ok=True)  # result.json below says it all
-        rf.atomic_write(self.run_dir / "policy.pt", lambda fh: torch.save(self.agent.actor.state_dict(), fh))
+        rf.atomic_write(self.run_dir / rf.POLICY_PT, lambda fh: torch.save(self.agent.actor.state_dict(), fh))
         save_policy(self.agent.actor, self.run_dir)  # small enough to commit: videos without retraining
         last = self.evals[-1]
         rf.write_json(self.run_dir / rf.RESULT, {

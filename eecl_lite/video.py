@@ -71,7 +71,7 @@ def load_policy(run_dir: Path, step: int | None = None) -> tuple[Actor, RunConfi
     With ``step``: the checkpoint's policy saved by ``save_checkpoint_policy``.
     """
     config = RunConfig.from_dict(json.loads((run_dir / rf.CONFIG).read_text())["config"])
-    exact, committed = run_dir / "policy.pt", run_dir / policy_file(step)
+    exact, committed = run_dir / rf.POLICY_PT, run_dir / policy_file(step)
     if step is None and exact.exists():
         source, state = exact, torch.load(exact, weights_only=True)
     elif committed.exists():  # float32, or float16 in a run that finished before the change to float32
