@@ -16,3 +16,4 @@ chapters:
   - file: book/08_paper_vs_code
   - file: book/09_performance
   - file: book/10_reproducing
+  - file: book/references
