@@ -26,7 +26,7 @@ MATHJAX := /usr/share/javascript/mathjax
 export MUJOCO_GL ?= egl
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: setup setup-authors sweep-paper status-paper pause-paper system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
+.PHONY: setup setup-authors sweep-paper status-paper pause-paper final-eval system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
 .DELETE_ON_ERROR:
 
 help:
@@ -165,6 +165,12 @@ status-paper:
 
 pause-paper:
 	$(PY) -m eecl_lite.paper_setting paper --pause
+
+# The final policies of finished runs on 100 fixed initial states (inference only): the study's
+# under this venv, the paper's setting's under robosuite 1.4.0's.
+final-eval: setup setup-authors
+	$(PY) -m eecl_lite.final_eval data/runs
+	$(AUTHORS_PY) -m eecl_lite.final_eval data/authors --min-steps 300000
 
 pause:
 	$(PY) -m eecl_lite.experiments $(PROFILE) --pause

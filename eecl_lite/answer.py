@@ -45,6 +45,7 @@ class Answer:
     rows: dict[str, str]
     pairs: int
     registered: str
+    budget: int
 
 
 def _late_window(evals: pd.DataFrame, end: int, every: int) -> pd.Series:
@@ -90,7 +91,7 @@ def study_answer(store: str | os.PathLike[str] | None = None, profile: str = "st
                              f"[{said['more exploration'].comparison.low:+,.0f}, {said['more exploration'].comparison.high:+,.0f}]"),
         "held success": f"TD3 {100 * held.get('td3', np.nan):.0f}%, TD3+EECL {100 * held.get('eecl', np.nan):.0f}% of final episodes held ≥ {HELD_STEPS} steps",
     }  # fmt: skip
-    return Answer(rows, len(seeds), registered)
+    return Answer(rows, len(seeds), registered, budget)
 
 
 def sign_test(a: np.ndarray, b: np.ndarray) -> tuple[int, int, float]:
@@ -124,8 +125,8 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
     late = _late_window(evals, budget, pairs["td3"][0].eval_every)
     of = lambda c: evals[evals["run_id"] == c.run_id()]  # noqa: E731
     metrics = {
-        "late-window mean (420k-500k)": lambda c: late[c.run_id()],
-        "area under the curve (mean over evaluations after step 0)": lambda c: of(c).query("step > 0")["return_mean"].mean(),
+        f"late-window mean ({budget - 4 * pairs['td3'][0].eval_every:,}-{budget:,})": lambda c: late[c.run_id()],
+        "mean over the evaluations after step 0 (the plan's area; early evaluations are denser)": lambda c: of(c).query("step > 0")["return_mean"].mean(),
         f"steps to a return of {LEVEL:g} (censored at {budget:,})": lambda c: np.nan_to_num(steps_to(of(c), LEVEL), nan=budget),
         "return at 100k": lambda c: of(c).set_index("step")["return_mean"].get(100_000, np.nan),
     }  # fmt: skip
@@ -168,7 +169,7 @@ def answer_table(study_profile: str = "study", paper_profile: str = "paper") -> 
     study = study_answer(profile=study_profile)
     paper = _paper_answer(paper_profile)
     rows = [{"the paper's claim": claim,
-             f"benchmark setting (robosuite 1.5.2, OSC_POSE, {study.pairs if study else 0} seed pairs, 500k steps)":
+             f"benchmark setting (robosuite 1.5.2, OSC_POSE, {study.pairs if study else 0} seed pairs, {study.budget if study else 0:,} steps)":
                  study.rows[claim] if study else "no finished pair",
              "the paper's own setting (robosuite 1.4.0, JOINT_VELOCITY, 300-step episodes)": paper[claim]}
             for claim in [*WORDS, "held success"]]  # fmt: skip

@@ -237,6 +237,7 @@ class RunConfig:
             _require(self, "env_backend", self.env_backend == "robosuite", "robosuite in the authors' setting (the fast backend is robosuite 1.5.2's)")
             if self.eecl.standardize and self.method != "td3":
                 raise ConfigError("standardize: the fixed standardisation was measured in the benchmark setting, not the authors'")
+            _require(self, "probe_thresholds_std", not self.probe_thresholds_std, "empty in the authors' setting (its standardisation is the benchmark setting's)")
 
     def evaluates_at(self, step: int) -> bool:
         """Whether the schedule evaluates after ``step`` environment steps (step 0 always)."""

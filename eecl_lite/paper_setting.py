@@ -233,7 +233,7 @@ def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) 
             row["final"] = by_step.get(c.total_steps, np.nan)
             row["steps_to"] = _steps_to(ev, LEVEL, c.total_steps) if done else np.nan
             reach = min(100_000, c.total_steps)
-            if done or int(row["step"]) >= reach:  # the episodes log is written at checkpoints
+            if done:  # the episodes log is written only at checkpoints, so an unfinished run's may lag its evaluations
                 episodes = load_episodes([c], store, partial=True)
                 first = episodes[episodes["step"] <= reach]
                 row["novel_per_10k"] = float(first["novel_raw_0.1"].sum() / (reach / 10_000))
@@ -281,7 +281,10 @@ def primary_family(table: pd.DataFrame, profile: str = "paper") -> dict[str, obj
         pr = _paired(table, "primary", "TD3", "TD3+EECL", column)
         if pr is not None:
             family[name], words[name] = compare(*pr, paired=True, statistic="mean"), w
-    out["secondary"] = verdicts(family, words) if family else {}
+    # the plan corrects the four together: a family with a member missing (a final policy not yet
+    # evaluated, say) would correct less, so none is worded until all four are there
+    out["secondary"] = verdicts(family, words) if len(family) == len(SECONDARY) else {}
+    out["secondary_missing"] = [name for name in SECONDARY if name not in family]
     return out
 
 

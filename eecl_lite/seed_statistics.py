@@ -226,8 +226,15 @@ def compare(a: Sequence[float], b: Sequence[float], *, paired: bool, statistic: 
     if se > 0:
         half = float(stats.t.ppf(1 - alpha / 2, df)) * se
         p = float(2 * stats.t.sf(abs(estimate) / se, df))
-    else:  # every score alike within each method (or every pair's difference alike)
-        half, p = 0.0, (1.0 if estimate == 0 else 0.0)
+    else:
+        # No spread left to test against. Only when the raw scores themselves leave no doubt (every
+        # pair's difference the same, or every score alike within each method) is the difference
+        # certain; a winsorised spread of zero over raw scores that vary says nothing, so no rejection.
+        certain = bool(np.all(y - x == y[0] - x[0])) if paired else bool(np.ptp(x) == 0 and np.ptp(y) == 0)
+        if certain:
+            half, p = 0.0, (1.0 if estimate == 0 else 0.0)
+        else:
+            half, p = math.inf, 1.0
     return Comparison(estimate, estimate - half, estimate + half, min(p, 1.0), method, statistic, paired, float(alpha), len(x), len(y), float(df))
 
 
@@ -273,6 +280,8 @@ def verdicts(family: Mapping[str, Comparison], words: Mapping[str, tuple[str, st
     seeds) join no family and are never given a direction word.
     """
     words = dict(words or {})
+    if any(c.alpha != alpha for c in family.values()):
+        raise ValueError(f"verdicts: every comparison's interval must be at the family's level alpha = {alpha}")
     tested = [k for k, c in family.items() if not c.descriptive]
     adjusted = dict(zip(tested, holm([family[k].p_value for k in tested]))) if tested else {}
     out: dict[str, Verdict] = {}
@@ -280,7 +289,13 @@ def verdicts(family: Mapping[str, Comparison], words: Mapping[str, tuple[str, st
         up, down = words.get(name, ("higher", "lower"))
         p = float(adjusted[name]) if name in adjusted else None
         word = (up if c.estimate > 0 else down) if p is not None and p < alpha and c.estimate != 0 else "inconclusive"
-        leaning = "is 0" if c.estimate == 0 else f"leans {up if c.estimate > 0 else down}, which this test does not establish" if word == "inconclusive" else f"is {up if c.estimate > 0 else down}"
+        side = up if c.estimate > 0 else down
+        if c.estimate == 0:
+            leaning = "is 0"
+        elif p is None:
+            leaning = f"leans {side}, on too few seeds for a test"
+        else:
+            leaning = f"leans {side}, which this test does not establish" if word == "inconclusive" else f"is {side}"
         out[name] = Verdict(name, word, p, c, leaning)
     return out
 
@@ -326,7 +341,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     a, seeds_a = _read_scores(args.a, args.column)
     b, seeds_b = _read_scores(args.b, args.column)
+    if args.paired and (seeds_a is None) != (seeds_b is None):
+        raise SystemExit("seed_statistics: --paired needs a 'seed' column in both files or in neither (then rows pair in order)")
     if args.paired and seeds_a is not None and seeds_b is not None:
+        for path, seeds in ((args.a, seeds_a), (args.b, seeds_b)):
+            if len(set(seeds)) != len(seeds):
+                raise SystemExit(f"seed_statistics: {path} lists a seed twice; --paired needs one score per seed")
         if sorted(seeds_a) != sorted(seeds_b):
             raise SystemExit(f"seed_statistics: --paired needs the same seeds in both files; only in A: {sorted(set(seeds_a) - set(seeds_b))}, "
                              f"only in B: {sorted(set(seeds_b) - set(seeds_a))}")  # fmt: skip

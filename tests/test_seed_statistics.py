@@ -114,3 +114,22 @@ def test_the_command_line_compares_two_csvs_paired_by_seed(tmp_path) -> None:
     bad = subprocess.run([sys.executable, "-m", "eecl_lite.seed_statistics", str(tmp_path / "a.csv"), str(tmp_path / "bad.csv")],
                          capture_output=True, text=True)  # fmt: skip
     assert bad.returncode != 0 and "not numbers" in bad.stderr
+
+
+def test_a_winsorised_spread_of_zero_over_varying_scores_rejects_nothing():
+    # Yuen's variance winsorises the extremes away: scores that vary only there leave no spread to test against.
+    for paired in (True, False):
+        c = compare([0.0, 0.0, 0.0, 0.0, 100.0], [5.0, 5.0, 5.0, 5.0, -100.0], paired=paired)
+        assert c.p_value == 1.0 and not c.rejects and c.low == -np.inf and c.high == np.inf
+    certain = compare([1.0, 2.0, 3.0, 4.0, 5.0], [3.0, 4.0, 5.0, 6.0, 7.0], paired=True, statistic="mean")  # every pair +2
+    assert certain.p_value == 0.0 and certain.low == certain.high == 2.0
+
+
+def test_the_command_line_refuses_seeds_it_cannot_pair(tmp_path):
+    (tmp_path / "a.csv").write_text("seed,score\n0,1\n0,2\n1,3\n")
+    (tmp_path / "b.csv").write_text("seed,score\n0,1\n1,2\n1,3\n")
+    (tmp_path / "plain.csv").write_text("1\n2\n3\n")
+    for b in ("b.csv", "plain.csv"):
+        out = subprocess.run([sys.executable, "-m", "eecl_lite.seed_statistics", str(tmp_path / "a.csv"), str(tmp_path / b), "--paired"],
+                             capture_output=True, text=True)  # fmt: skip
+        assert out.returncode != 0 and ("twice" in out.stderr or "both files or in neither" in out.stderr)
