@@ -176,7 +176,7 @@ pause:
 	$(PY) -m eecl_lite.experiments $(PROFILE) --pause
 
 # -- measurements ---------------------------------------------------------------------
-bench: setup
+bench: setup setup-authors
 	$(PY) benchmarks/run_all.py
 
 parity: setup

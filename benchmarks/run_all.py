@@ -6,7 +6,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 SCRIPTS = ("env_step.py", "update_time.py", "eecl_cost.py", "eecl_grid_crossover.py", "throughput.py", "late_training.py",
-           "eecl_share.py", "td3_parity.py", "sweep_scaling.py", "reset_cost.py")
+           "eecl_share.py", "td3_parity.py", "sweep_scaling.py", "reset_cost.py", "authors_step.py", "calibration.py")
 for script in SCRIPTS:
     print(f"== {script}", flush=True)
     subprocess.run([sys.executable, str(HERE / script)], check=True)
