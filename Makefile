@@ -26,7 +26,7 @@ MATHJAX := /usr/share/javascript/mathjax
 export MUJOCO_GL ?= egl
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: setup setup-authors sweep-paper status-paper pause-paper final-eval system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
+.PHONY: setup setup-authors sweep-paper status-paper pause-paper final-eval replays system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
 .DELETE_ON_ERROR:
 
 help:
@@ -165,6 +165,11 @@ status-paper:
 
 pause-paper:
 	$(PY) -m eecl_lite.paper_setting paper --pause
+
+# The study's mechanism figure: TD3, TD3+EECL and decay-only, seeds 0-2, replayed to 100k with the
+# critics' values and dead units logged (data/replays; resumable; queue beside the paper's sweep).
+replays: setup
+	$(PY) -m eecl_lite.replay --mechanism
 
 # The final policies of finished runs on 100 fixed initial states (inference only): the study's
 # under this venv, the paper's setting's under robosuite 1.4.0's.
