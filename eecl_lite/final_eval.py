@@ -83,7 +83,10 @@ def evaluate_final(run_dir: str | Path, episodes: int = EPISODES) -> dict[str, A
         env.close()
     # The logged final evaluation ran where the run's last sitting trained (older runs name only their first machine).
     sittings = json.loads((run_dir / rf.RESULT).read_text()).get("sittings") or [{}]
-    trained_on = sittings[-1].get("cpu_type") or meta["provenance"].get("cpu_type") or meta["provenance"].get("machine")
+    trained_on = sittings[-1].get("cpu_type") or meta["provenance"].get("cpu_type")
+    if trained_on is None:  # older runs: the machine line "<system> <cpu type>, <n> cores"
+        machine = meta["provenance"].get("machine", "")
+        trained_on = machine.split(" ", 1)[-1].rsplit(", ", 1)[0] if machine else None
     same_cpu = trained_on == rf.cpu_type()
     matches = [r["return"] for r in replay] == logged["return"].tolist() and [r["longest_success"] for r in replay] == logged["longest_success"].tolist()
     summary = {
