@@ -53,16 +53,23 @@ def _late_window(evals: pd.DataFrame, end: int, every: int) -> pd.Series:
     return evals[evals["step"].isin(window)].groupby("run_id")["return_mean"].mean()
 
 
-def study_answer(store: str | os.PathLike[str] | None = None, profile: str = "study") -> Answer | None:
-    """The study's answer on every finished seed pair at its headline budget (None: no pair yet)."""
-    store = STORES[profile] if store is None else store
+def _finished_pairs(profile: str, store: str | os.PathLike[str]) -> tuple[int, list[int], dict[str, list]]:
+    """The headline budget, the seeds whose TD3 and TD3+EECL runs both finished there (the plan's
+    and amendment 2's), and those runs by method in seed order."""
     budget = headline_budget(profile, store)
     planned = primary_runs(profile, store) + [c for g, c in current_study_runs(profile, store) if g == "extension"]
     done = [c for c in planned if is_done(c, store) and c.total_steps == budget]
     seeds = sorted({c.seed for c in done if c.method == "td3"} & {c.seed for c in done if c.method == "eecl"})
+    pairs = {m: [next(c for c in done if c.method == m and c.seed == s) for s in seeds] for m in ("td3", "eecl")}
+    return budget, seeds, pairs
+
+
+def study_answer(store: str | os.PathLike[str] | None = None, profile: str = "study") -> Answer | None:
+    """The study's answer on every finished seed pair at its headline budget (None: no pair yet)."""
+    store = STORES[profile] if store is None else store
+    budget, seeds, pairs = _finished_pairs(profile, store)
     if len(seeds) < 2:
         return None
-    pairs = {m: [next(c for c in done if c.method == m and c.seed == s) for s in seeds] for m in ("td3", "eecl")}
     evals = load_evals(pairs["td3"] + pairs["eecl"], store)
     every = pairs["td3"][0].eval_every
     late = _late_window(evals, budget, every)
@@ -114,13 +121,9 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
     from eecl_lite.seed_statistics import holm
 
     store = STORES[profile] if store is None else store
-    budget = headline_budget(profile, store)
-    planned = primary_runs(profile, store) + [c for g, c in current_study_runs(profile, store) if g == "extension"]
-    done = [c for c in planned if is_done(c, store) and c.total_steps == budget]
-    seeds = sorted({c.seed for c in done if c.method == "td3"} & {c.seed for c in done if c.method == "eecl"})
+    budget, seeds, pairs = _finished_pairs(profile, store)
     if len(seeds) < 2:
         return pd.DataFrame()
-    pairs = {m: [next(c for c in done if c.method == m and c.seed == s) for s in seeds] for m in ("td3", "eecl")}
     evals = load_evals(pairs["td3"] + pairs["eecl"], store)
     late = _late_window(evals, budget, pairs["td3"][0].eval_every)
     of = lambda c: evals[evals["run_id"] == c.run_id()]  # noqa: E731
