@@ -625,6 +625,11 @@ def paired_verdict(a: Sequence[float], b: Sequence[float], higher_is_better: boo
     when fewer than ``min_seeds`` pairs stand behind it. ``iqm_a`` and ``iqm_b`` are over the same
     pairs (a pair with a missing score is left out); ``p`` is the test's two-sided p."""
     a, b = _finite_pairs(a, b)
+    if len(a) < 2:  # one pair (or none): a difference, no interval
+        diff = iqm(b) - iqm(a) if len(a) else np.nan
+        return {"diff": diff, "ci_low": np.nan, "ci_high": np.nan, "p": np.nan, "method": "none (fewer than 2 pairs)", "n_a": len(a),
+                "n_b": len(b), "iqm_a": iqm(a) if len(a) else np.nan, "iqm_b": iqm(b) if len(b) else np.nan, "verdict": "inconclusive",
+                "pairs": len(a), "provisional": True}  # fmt: skip
     c = seed_statistics.compare(a, b, paired=True, statistic="iqm")
     verdict = interval_side(c.low, c.high, higher_is_better) if not c.descriptive else "inconclusive"
     return {"diff": c.estimate, "ci_low": c.low, "ci_high": c.high, "p": c.p_value, "method": c.method, "n_a": len(a), "n_b": len(b),

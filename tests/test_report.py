@@ -647,3 +647,11 @@ def test_an_extension_whose_added_runs_all_failed_is_not_computable_rather_than_
     assert text.startswith("**Extension (amendment 2), 500 steps: not computable**") and "2 failed (Lift-td3-s5, Lift-eecl-s5)" in text
     assert direction is None
     assert extension_comparison(pd.DataFrame(), added, [], added, 500, "passed", 200, None)[1] is None  # no logs read at all
+
+
+def test_one_pair_gets_its_difference_and_no_interval():
+    from eecl_lite.report import paired_verdict
+
+    v = paired_verdict([1.0], [3.0])
+    assert v["diff"] == 2.0 and np.isnan(v["ci_low"]) and v["verdict"] == "inconclusive" and v["pairs"] == 1 and v["provisional"]
+    assert paired_verdict([1.0, np.nan], [np.nan, 2.0])["pairs"] == 0  # no pair with both scores
