@@ -12,13 +12,13 @@ PROFILE ?= quick
 BOOK_PARAMS := $(if $(filter quick,$(PROFILE)),,-p profile $(PROFILE))
 # Chapters: MyST notebooks in book/chapters; executed copies go to book/*.ipynb (not committed).
 # book/chapters/ablation.md is one notebook executed once per EECL knob, each run a page.
-ABLATIONS := 05_ablation_threshold 06_ablation_scale 07_ablation_decay
-knob_05_ablation_threshold := threshold
-knob_06_ablation_scale := max_exploration_reward
-knob_07_ablation_decay := reward_decay
-title_05_ablation_threshold := the novelty threshold ε
-title_06_ablation_scale := the exploration-reward scale r_max
-title_07_ablation_decay := the reward decay γ_e
+ABLATIONS := 10_ablation_threshold 11_ablation_scale 12_ablation_decay
+knob_10_ablation_threshold := threshold
+knob_11_ablation_scale := max_exploration_reward
+knob_12_ablation_decay := reward_decay
+title_10_ablation_threshold := the novelty threshold ε
+title_11_ablation_scale := the exploration-reward scale r_max
+title_12_ablation_decay := the reward decay γ_e
 CHAPTERS := $(sort $(filter-out ablation,$(basename $(notdir $(wildcard book/chapters/*.md)))) $(ABLATIONS))
 EXECUTED := $(addprefix book/,$(addsuffix .ipynb,$(CHAPTERS)))
 SMOKE := $(addprefix book/_smoke/,$(addsuffix .ipynb,$(CHAPTERS)))
@@ -128,15 +128,15 @@ book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.js
 
 # The study's page reads the committed prefix of unfinished runs too, and every results page
 # says how far each unfinished run has logged (report.page_note; chapter 10's table of runs).
-$(addprefix book/,$(addsuffix .ipynb,03_eecl 04_comparison 08_paper_vs_code 10_reproducing 11_study $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
+$(addprefix book/,$(addsuffix .ipynb,03_eecl 06_comparison 04_paper_vs_code 14_reproducing 07_claims $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
 # The paper's-setting page reads its own store, finished runs and unfinished ones alike; the
 # intro's answer reads both stores, and the study's post-hoc rows the final policies' evaluations.
-book/12_paper_setting.ipynb book/01_intro.ipynb: $(wildcard data/authors/*/evals.csv data/authors/*/result.json data/authors/*/final_eval.csv)
-book/11_study.ipynb: $(wildcard data/runs/*/final_eval.csv)
+book/09_paper_setting.ipynb book/01_intro.ipynb: $(wildcard data/authors/*/evals.csv data/authors/*/result.json data/authors/*/final_eval.csv)
+book/07_claims.ipynb: $(wildcard data/runs/*/final_eval.csv)
 # The reproducing page tables every other chapter's execution time, so it runs after them.
-book/10_reproducing.ipynb: $(filter-out book/10_reproducing.ipynb,$(EXECUTED))
+book/14_reproducing.ipynb: $(filter-out book/14_reproducing.ipynb,$(EXECUTED))
 # The performance page plots the benchmarks' results.
-book/09_performance.ipynb: $(wildcard benchmarks/results/*) benchmarks/targets.py
+book/13_performance.ipynb: $(wildcard benchmarks/results/*) benchmarks/targets.py
 
 _build/.mathjax: | setup
 	@mkdir -p $@ && rm -rf $@/mathjax && cp -r $(MATHJAX) $@/mathjax

@@ -1,6 +1,6 @@
 """Screenshots of the built book in headless Chromium, to look at what a reader sees.
 
-    python book/screenshots.py [--out _build/screenshots] [--pages 01_intro 04_comparison]
+    python book/screenshots.py [--out _build/screenshots] [--pages 01_intro 06_comparison]
 
 Serves ``_build/html`` on localhost and saves one full-height PNG per chapter. It also reports
 pages whose math was left unrendered (MathJax missing) or that request anything from the network.

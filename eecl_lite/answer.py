@@ -32,7 +32,7 @@ from eecl_lite.store import is_done, load_episodes, load_eval_episodes, load_eva
 
 __all__ = ["Answer", "study_answer", "answer_table", "post_hoc", "sign_test", "LEVEL", "main"]
 
-#: The study's convergence level (book/plan.md: steps to a mean evaluation return of 100).
+#: The study's convergence level (book/05_plan.md: steps to a mean evaluation return of 100).
 LEVEL = 100.0
 #: The words each claim's direction earns (TD3+EECL minus TD3).
 WORDS = {"higher return": ("higher", "lower"), "faster convergence": ("slower", "faster"), "more exploration": ("more", "fewer")}

@@ -17,7 +17,7 @@ Profiles:
   authors' robosuite 1.4.0 observation set; 10 evaluation episodes every 20k steps and every 10k
   over the first 100k; a pilot of 500k-step runs, a 200k-step headline with controls, 100k-step
   ablations. Every run keeps a sample of its states and measures novelty with probe memories.
-  Its analysis plan is fixed in the book (``book/plan.md``) before its data exist; its amendments
+  Its analysis plan is fixed in the book (``book/05_plan.md``) before its data exist; its amendments
   say when and why it changed.
 """
 
@@ -161,7 +161,7 @@ def comparison(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -
 
 
 def ablation(knob: str, profile: str, values: tuple[float, ...] | list[float] | None = None, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
-    """The quick profile's ablations (chapters 5-7 at ``profile="quick"``; the study's are
+    """The quick profile's ablations (chapters 10-12 at ``profile="quick"``; the study's are
     ``study_ablation``): TD3+EECL with one EECL knob varied over ``values``, every seed.
 
     The runs get the profile's ``ablation_steps``, except at the paper's value of the knob:
@@ -184,7 +184,7 @@ def budget(profile: str) -> int:
 
 
 def variants(profile: str, seeds: tuple[int, ...] | list[int] | None = None) -> list[RunConfig]:
-    """The quick profile's chapter 8 (the study's is ``study_variants``): the paper's way of adding
+    """The quick profile's chapter 4 (the study's is ``study_variants``): the paper's way of adding
     the bonus against the authors' code's, and TD3."""
     base = base_config(profile)
     return [base.replace(method=m, seed=s) for m in ("td3", "eecl", "eecl-authors-code") for s in _seeds(profile, seeds)]
@@ -235,7 +235,7 @@ def study_runs(profile: str = "study") -> list[tuple[str, RunConfig]]:
     return runs
 
 
-#: The study's ablation grids (book/plan.md): epsilon on raw states of the authors' observation set
+#: The study's ablation grids (book/05_plan.md): epsilon on raw states of the authors' observation set
 #: (the paper's 0.1, then the radii where 50% and 10% of random-action states are novel); r_max and
 #: gamma_e at the selective radius on standardised states. The paper's value of each is its reference.
 STUDY_GRIDS: dict[str, tuple[float, ...]] = {"threshold": RAW_EPS_GRID, "max_exploration_reward": RMAX_GRID, "reward_decay": DECAY_GRID}
@@ -283,7 +283,7 @@ def study_ablation(knob: str, profile: str, store: str | os.PathLike[str],
 
 
 def study_variants(profile: str, store: str | os.PathLike[str], defined: Sequence[tuple[str, RunConfig]] | None = None) -> list[RunConfig]:
-    """Chapter 8 on the study: the authors' code's variant (seeds 0-2) beside the paper's TD3+EECL
+    """Chapter 4 on the study: the authors' code's variant (seeds 0-2) beside the paper's TD3+EECL
     and TD3 on the same seeds, the headline's runs as the plan defines them now (the ones its gates
     have not released yet as amendment 1 defines them). ``defined``: as in ``study_ablation``."""
     seeds = _profile(profile).seeds[:3]
@@ -309,7 +309,7 @@ def pilot_runs(profile: str = "study") -> list[RunConfig]:
 
 def long_study_runs(profile: str = "study", second_gate_passed: bool = True, added_seeds: tuple[int, ...] = ()) -> list[tuple[str, RunConfig]]:
     """The study as the plan's amendments redefine it after the gate failed at the milestone
-    (book/plan.md): the headline at the pilot's budget (amendment 1), so the pilot's runs are its
+    (book/05_plan.md): the headline at the pilot's budget (amendment 1), so the pilot's runs are its
     seeds 0-1, and the seeds the seed rule adds there (amendment 2).
 
     1. ``pilot``: as in ``study_runs``.
@@ -360,7 +360,7 @@ def primary_runs(profile: str, store: str | os.PathLike[str]) -> list[RunConfig]
             if g in HEADLINE_GROUPS and c.method in ("td3", "eecl") and not c.eecl.standardize]  # fmt: skip
 
 
-#: The plan's learning gate (book/plan.md): both TD3 pilot seeds score at least this much.
+#: The plan's learning gate (book/05_plan.md): both TD3 pilot seeds score at least this much.
 GATE_RETURN = 100.0
 
 
@@ -407,7 +407,7 @@ def _returns_at(configs: list[RunConfig], store: str | os.PathLike[str], step: i
     return returns
 
 
-#: Amendment 2 (book/plan.md): when the plan's seed rule asks for more seeds than the profile's,
+#: Amendment 2 (book/05_plan.md): when the plan's seed rule asks for more seeds than the profile's,
 #: the primary comparison grows to at most this many times as many seed pairs, after every other run.
 EXTENSION_FACTOR = 2
 
@@ -467,7 +467,7 @@ def seed_list(seeds: tuple[int, ...] | list[int]) -> str:
 
 
 def seed_count(profile: str, store: str | os.PathLike[str]) -> SeedCount:
-    """The plan's seed rule (book/plan.md, amendment 2) on TD3's primary seeds at the pilot's budget:
+    """The plan's seed rule (book/05_plan.md, amendment 2) on TD3's primary seeds at the pilot's budget:
     n = max(5, ceil(2 (z_0.975 + z_0.8)^2 sd^2 / (0.2 IQM)^2)) per method (sd with ddof 1), and
     the seeds it adds after the profile's, up to ``EXTENSION_FACTOR`` times their number of pairs."""
     p, step = _profile(profile), pilot_budget(profile)
@@ -481,7 +481,7 @@ def seed_count(profile: str, store: str | os.PathLike[str]) -> SeedCount:
     return SeedCount(step, returns, needed, tuple(range(max(p.seeds) + 1, max(p.seeds) + 1 + max(0, more))), sd, centre)
 
 
-#: The groups of amendment 1's runs in the order ``study_sweep`` trains them (book/plan.md). By
+#: The groups of amendment 1's runs in the order ``study_sweep`` trains them (book/05_plan.md). By
 #: amendment 3 the ablations come before the rest of the headline: a 100k-step ablation run
 #: (about an hour here) can finish within the sitting it starts in, a 500k-step run only if its
 #: checkpoint survives to the next one (checkpoints stay on the machine that wrote them). Order
@@ -535,7 +535,7 @@ def study_sweep(profile: str, store: str | os.PathLike[str], **kwargs: Any) -> i
         return 0
     defined = long_study_runs(profile, again.verdict == "passed")
     stages = [[c for g, c in defined if g == group] for group in TRAINING_ORDER]
-    print(f"plan amendment 1 (book/plan.md): {sum(map(len, stages))} more runs, the headline at {full:,} steps"
+    print(f"plan amendment 1 (book/05_plan.md): {sum(map(len, stages))} more runs, the headline at {full:,} steps"
           + ("" if again.verdict == "passed" else " (the primary comparison only: the gate failed again)"), flush=True)  # fmt: skip
     worst = 0
     for stage in [s for s in stages if s]:  # in the plan's order, each group seed by seed

@@ -1,4 +1,4 @@
-"""The paper's own setting: the runs its plan (``book/plan_paper_setting.md``) fixes, and its sweep.
+"""The paper's own setting: the runs its plan (``book/08_plan_paper_setting.md``) fixes, and its sweep.
 
 The authors trained on robosuite 1.4.0's Lift with the JOINT_VELOCITY controller and 300-step
 episodes (``config.AUTHORS_SETTING``; ``eecl_lite.authors_lift`` builds it). The plan's arms:
@@ -255,7 +255,7 @@ def _paired(table: pd.DataFrame, group: str, a: str, b: str, column: str) -> tup
     return (wide[a].to_numpy(float), wide[b].to_numpy(float)) if len(wide) >= 2 else None
 
 
-#: The secondary family (book/plan_paper_setting.md), with the words each direction earns.
+#: The secondary family (book/08_plan_paper_setting.md), with the words each direction earns.
 SECONDARY = {"return at the budget": ("final", ("higher", "lower")), "final policy, 100 initial states": ("final_eval", ("higher", "lower")),
              f"steps to a return of {LEVEL:g}": ("steps_to", ("slower", "faster")),
              "novel states per 10k steps (first 100k, ε = 0.1)": ("novel_per_10k", ("more", "fewer"))}  # fmt: skip

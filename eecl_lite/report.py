@@ -1,7 +1,7 @@
 """Statistics and figures for the book: learning curves over seeds and honest comparisons.
 
 Each run contributes one number per metric (seeds are the unit of replication, never
-evaluation episodes). The study's comparisons follow its plan (book/plan.md): IQMs with
+evaluation episodes). The study's comparisons follow its plan (book/05_plan.md): IQMs with
 stratified or paired bootstrap intervals, the probability of improvement, performance
 profiles, Holm's correction and the smallest detectable effect, computed in
 ``eecl_lite.seed_statistics`` (re-exported here for the chapters) and put into verdicts by
@@ -38,7 +38,7 @@ __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_p
            "COLORS", "run_kind", "run_color", "REPLAY_EVERY"]
 
 
-#: The plan's success (book/plan.md): the cube stays lifted for this many consecutive control
+#: The plan's success (book/05_plan.md): the cube stays lifted for this many consecutive control
 #: steps (1 s at 20 Hz) in an evaluation episode. A knock that tosses it up lasts a few steps.
 HELD_STEPS = 20
 #: robosuite's own SAC benchmark on Lift (Panda, OSC_POSE, horizon 500, dense reward, 20 Hz,
@@ -370,7 +370,7 @@ def source(obj: object) -> None:
 LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)", "decay-only": "decay-only control"}
 
 #: One colour per kind of run on every page (``run_kind``): four of seaborn's colorblind palette,
-#: and a dark brown for the authors' code, which sits beside the paper's orange in chapter 8.
+#: and a dark brown for the authors' code, which sits beside the paper's orange in chapter 4.
 COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#8c510a"}
 
 
@@ -547,7 +547,7 @@ def _pairs_reached(n: int) -> str:
 
 
 def ablation_family(profile: str, store: Any = None, defined: Sequence[tuple[str, Any]] | None = None) -> pd.DataFrame:
-    """The plan's ablation tests (book/plan.md, comparison 3) as one Holm family: for every knob,
+    """The plan's ablation tests (book/05_plan.md, comparison 3) as one Holm family: for every knob,
     each other value of its study grid against the paper's value, paired by seed, on the mean
     evaluation return at the ablation budget of the runs whose logs reach it (``holm_family``).
     ``store``: the profile's own (``experiments.STORES``) unless given; ``defined``: as in
@@ -672,10 +672,10 @@ def few_pairs_caution(a: Sequence[float], b: Sequence[float], alpha: float = 0.0
 
 
 #: A novelty test that finds more than this share of states novel selects nothing: its bonus acts
-#: as a reward offset that decays with time, not as a signal about novelty (chapters 3, 4 and the ablations).
+#: as a reward offset that decays with time, not as a signal about novelty (chapters 3, 6 and the ablations).
 NOVEL_EVERYWHERE = 0.9
 
-#: The plan's primary comparison needs this many seed pairs for a verdict (book/plan.md).
+#: The plan's primary comparison needs this many seed pairs for a verdict (book/05_plan.md).
 PRIMARY_PAIRS = 5
 
 
@@ -802,13 +802,13 @@ def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | 
                              (paired.low, paired.high), registered.method)
 
 
-#: How a page names amendment 2's second analysis (book/plan.md) beside the plan's verdict.
+#: How a page names amendment 2's second analysis (book/05_plan.md) beside the plan's verdict.
 EXTENSION_WHAT = "Extension (amendment 2, a second analysis; the verdict above is the plan's)"
 
 
 def extension_comparison(evals: pd.DataFrame, added: Sequence[Any], finished: Sequence[Any], failed: Sequence[Any], budget: int,
                          gate: str | None, first_budget: int, planned: str | None) -> tuple[str, str | None]:
-    """Amendment 2's second analysis as every page states it (book/plan.md): the primary comparison
+    """Amendment 2's second analysis as every page states it (book/05_plan.md): the primary comparison
     at ``budget`` on all the seed pairs, the plan's and those of the ``added`` runs (``evals`` holds
     the evaluations of both). It is computed only once every added run has ended, ``finished`` or
     ``failed``: a fixed sample, with no running look; a failed run's seed pairs with nothing. Where
@@ -900,7 +900,7 @@ def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
     if waiting := sum(step == 0 for _, step in unfinished):
         text += f" {waiting} with no evaluation past step 0 yet (most not started)."
     cpus = Counter(cpu for c in configs if (cpu := trained_on(c, store)))
-    if cpus:  # bit-reproducible on the CPU type that trained them (chapter 10)
+    if cpus:  # bit-reproducible on the CPU type that trained them (chapter 14)
         text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."
     if not profile.startswith(("study", "paper")):
         text += " No agent learns Lift at this scale; the book's results are the study's (the chapter 'The study: where it stands')."

@@ -1,4 +1,4 @@
-"""The plan's statistics (book/plan.md), on one number per run: seeds are the unit.
+"""The plan's statistics (book/05_plan.md), on one number per run: seeds are the unit.
 
 IQMs with stratified or paired bootstrap intervals and the probability of improvement (as in
 rliable), performance profiles, the smallest detectable effect (of two groups of seeds, and of

@@ -121,7 +121,7 @@ def test_a_run_env_asked_for_frames_of_a_gymnasium_run_says_only_lift_renders():
 
 
 def test_the_authors_joint_velocity_arm_controller_fails_at_construction_in_robosuite_1_5_2():
-    """Chapter 8 (difference 10) says the authors' controller cannot be built on this robosuite;
+    """Chapter 4 (difference 10) says the authors' controller cannot be built on this robosuite;
     should a release fix that, this fails and the row must say so."""
     import robosuite as suite
     from robosuite.controllers import load_composite_controller_config

@@ -64,7 +64,7 @@ def test_a_profile_field_no_run_config_has_is_refused_by_name(monkeypatch):
     ],
 )
 def test_seed_rule_adds_seeds_only_once_all_five_are_there_and_at_most_doubles_them(monkeypatch, returns, needed, added):
-    """Amendment 2 (book/plan.md): n from TD3's five seeds at 500k, extra seeds up to ten pairs."""
+    """Amendment 2 (book/05_plan.md): n from TD3's five seeds at 500k, extra seeds up to ten pairs."""
     monkeypatch.setattr(experiments, "_returns_at", lambda configs, store, step: returns)
     count = experiments.seed_count("study", "unused")
     assert (count.step, count.needed, count.added) == (500_000, needed, added)
@@ -109,7 +109,7 @@ def test_every_study_group_is_the_headline_or_analysed_apart(monkeypatch, first,
 
 @pytest.mark.parametrize(("first", "second"), GATES)
 def test_the_primary_comparison_is_td3_against_the_papers_eecl_at_the_budget_the_gate_leaves(monkeypatch, first, second):
-    """Chapter 4's runs: every headline seed of TD3 and the paper's TD3+EECL, never a control, an
+    """Chapter 6's runs: every headline seed of TD3 and the paper's TD3+EECL, never a control, an
     ablation or amendment 2's added seeds; 500k once the gate failed at 200k (amendment 1), else 200k."""
     _fake_gates(monkeypatch, first, second, added_seeds=(5, 6, 7, 8, 9))
     runs = experiments.primary_runs("study", "unused")
@@ -147,7 +147,7 @@ def test_defined_runs_put_the_gates_current_runs_first_and_hold_every_definition
 
 @pytest.mark.parametrize(("first", "second"), GATES)
 def test_study_variants_read_the_headline_as_the_gates_leave_it(monkeypatch, first, second):
-    """Chapter 8's runs: TD3, the paper's TD3+EECL and the authors' code, seeds 0-2 each, on raw
+    """Chapter 4's runs: TD3, the paper's TD3+EECL and the authors' code, seeds 0-2 each, on raw
     states, the headline as the gates define it now (500k once the milestone failed; the pilot's
     seeds 0-1 of td3 and eecl are 500k runs in either definition)."""
     _fake_gates(monkeypatch, first, second)

@@ -15,7 +15,7 @@ from eecl_lite.replay_buffer import Batch
 from eecl_lite.td3 import TD3
 from eecl_lite.train import train
 
-#: The plan's run ids (book/plan_paper_setting.md), pinned before the first of them started.
+#: The plan's run ids (book/08_plan_paper_setting.md), pinned before the first of them started.
 PLAN_IDS = [
     "Lift-td3-s3-fd29d64cb0", "Lift-eecl-authors-code-s3-2ec704cb5b", "Lift-td3-s4-e4c920b3bd", "Lift-eecl-authors-code-s4-919edf8ec9",
     "Lift-td3-s0-9b805fb061", "Lift-eecl-s0-7a602bdcc7", "Lift-td3-s1-af7e6683fd", "Lift-eecl-s1-72f531de04",

@@ -94,7 +94,7 @@ def test_missing_checkpoint_policy_is_named(tmp_path):
 
 
 def test_the_median_episode_replayed_is_the_lower_median_of_the_logged_ones_and_matches_it(tmp_path):
-    """The pages' replays (chapters 4 and 11): which evaluation episode they show, and that its
+    """The pages' replays (chapters 6 and 7): which evaluation episode they show, and that its
     return is the logged one; a step with no evaluation is refused by name."""
     import pandas as pd
     import pytest
