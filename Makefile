@@ -108,6 +108,7 @@ book/$(1).ipynb: book/chapters/ablation.md eecl_lite/*.py $$(wildcard data/runs/
 	sed 's/KNOB_TITLE/$$(title_$(1))/' $$< > $$@.src.md
 	$$(VENV)/bin/jupytext --quiet --to ipynb -o $$@.src.ipynb $$@.src.md
 	$$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $$(BOOK_PARAMS) -p knob $$(knob_$(1)) $$@.src.ipynb $$@
+	$$(PY) book/tag_injected.py $$@
 	@rm -f $$@.src.ipynb $$@.src.md
 endef
 $(foreach a,$(ABLATIONS),$(eval $(call ablation_rules,$(a))))
@@ -116,6 +117,7 @@ $(foreach a,$(ABLATIONS),$(eval $(call ablation_rules,$(a))))
 book: setup notebooks _build/.mathjax
 	$(VENV)/bin/jupyter-book build . -n -W --keep-going --builder html
 	@cp -r _build/.mathjax/mathjax _build/html/_static/
+	$(PY) book/check_html.py _build/html
 	@echo "book: file://$(CURDIR)/_build/html/index.html"
 
 notebooks: $(EXECUTED)
@@ -124,6 +126,7 @@ notebooks: $(EXECUTED)
 book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.json)
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
 	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $(BOOK_PARAMS) $@.src.ipynb $@
+	$(PY) book/tag_injected.py $@
 	@rm -f $@.src.ipynb
 
 # The study's page reads the committed prefix of unfinished runs too, and every results page

@@ -18,4 +18,5 @@ chapters:
   - file: book/12_ablation_decay
   - file: book/13_performance
   - file: book/14_reproducing
+  - file: book/15_glossary
   - file: book/16_references

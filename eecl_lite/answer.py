@@ -115,7 +115,8 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
     labelled as not pre-registered: the late-window mean, the final policy on 100 fixed initial
     states (where ``final_eval.csv`` exists for every pair), the area under the curve (mean over
     evaluations after step 0), steps to a return of 100 (censored at the budget) and the return at
-    100k. Each row: the paired t interval (``compare``), the exact sign test, Holm across the rows."""
+    100k. Each row: the paired t interval (``compare``; as text, and as ``low`` and ``high``), the
+    exact sign test, Holm across the rows."""
     from pathlib import Path
 
     from eecl_lite.seed_statistics import holm
@@ -143,9 +144,9 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
         up, n, p_sign = sign_test(a, b)
         rows.append({"analysis (post hoc)": name, "pairs": len(a), "TD3 mean": a.mean(), "TD3+EECL mean": b.mean(), "difference": c.estimate,
                      "95% interval (paired t)": f"[{c.low:.1f}, {c.high:.1f}]", "p (paired t)": c.p_value,
-                     "TD3+EECL higher on": f"{up} of {n}", "p (exact sign test)": p_sign})  # fmt: skip
+                     "TD3+EECL higher on": f"{up} of {n}", "p (exact sign test)": p_sign, "low": c.low, "high": c.high})  # fmt: skip
     table = pd.DataFrame(rows)
-    table["p (t), Holm"] = holm(table["p (paired t)"].to_numpy())
+    table.insert(len(table.columns) - 2, "p (t), Holm", holm(table["p (paired t)"].to_numpy()))
     return table
 
 

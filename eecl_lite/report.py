@@ -263,6 +263,58 @@ def plot_curves(evals: pd.DataFrame, hue: str, ax=None, title: str | None = None
     return ax
 
 
+def plot_overlaid(evals: pd.DataFrame, hue: str, palette: dict[str, Any], hue_order: Sequence[Any] | None = None, ax=None,
+                  anchor: dict[int, float] | None = None, anchor_label: str = "SAC, robosuite benchmark"):
+    """Every ``hue`` value in one panel: the IQM over seeds at each evaluation as a line, and its
+    95% interval (``seed_statistics.trimmed_interval``, the same trimmed-mean t as ``compare``)
+    as a band, so the methods can be compared by eye; ``anchor`` adds reference points (stars)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import EngFormatter
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 4.4))
+    values = [v for v in (hue_order if hue_order is not None else dict.fromkeys(evals[hue])) if (evals[hue] == v).any()]
+    for value in values:
+        mine = evals[evals[hue] == value]
+        by_step = mine.groupby("step")["return_mean"]
+        centre = by_step.apply(iqm)
+        band = np.array([seed_statistics.trimmed_interval(v.to_numpy()) for _, v in by_step])
+        ax.fill_between(centre.index, band[:, 0], band[:, 1], color=palette[value], alpha=0.18, lw=0)  # may run off the axes: it is that wide
+        ax.plot(centre.index, centre.values, color=palette[value], lw=2.2, label=f"{value}: IQM of {mine['seed'].nunique()} seeds")
+    if anchor:
+        shown = {s: v for s, v in anchor.items() if s <= evals["step"].max()}
+        if shown:
+            ax.plot(list(shown), list(shown.values()), "k*", ms=10, label=anchor_label)
+    ax.set_xlabel("environment steps")
+    ax.xaxis.set_major_formatter(EngFormatter(sep=""))
+    ax.set_ylabel("evaluation return (environment reward only)")
+    span = float(evals["return_mean"].max()) - min(0.0, float(evals["return_mean"].min()))
+    ax.set_ylim(min(0.0, float(evals["return_mean"].min())) - 0.03 * span, float(evals["return_mean"].max()) + 0.05 * span)  # the data, whole
+    ax.legend(fontsize=8, loc="upper left", framealpha=0.9)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def plot_paired_differences(a: Sequence[float], b: Sequence[float], seeds: Sequence[int], ax=None, what: str = "final return"):
+    """Each seed pair's difference b - a as a dot (labelled by seed), with zero marked: the
+    evidence behind a paired interval, seed by seed."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(3, 4.4))
+    d = np.asarray(b, float) - np.asarray(a, float)
+    x = np.zeros_like(d) + np.linspace(-0.12, 0.12, len(d)) if len(d) > 1 else np.zeros_like(d)
+    ax.axhline(0, color="black", lw=0.8)
+    ax.scatter(x, d, color=["#0173b2" if v < 0 else "#de8f05" for v in d], s=36, zorder=3)
+    for xi, di, s in zip(x, d, seeds):
+        ax.annotate(str(s), (xi, di), xytext=(5, 0), textcoords="offset points", fontsize=7, va="center")
+    ax.set_xlim(-0.5, 0.5)
+    ax.set_xticks([])
+    ax.set_ylabel(f"TD3+EECL minus TD3, {what} (one dot per seed pair)")
+    ax.grid(axis="y", alpha=0.3)
+    return ax
+
+
 #: Every how many control steps a replay keeps a frame (the stills' time stamps follow from it).
 REPLAY_EVERY = 5
 
@@ -848,7 +900,8 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     mean difference the test detects with power 0.8 (``paired_min_detectable_effect``, at the
     spread of its pairs and at ``alpha`` over the family's size, the level Holm's correction asks
     of a lone effect) and ``p_improvement``: P(b > a), rliable's probability of improvement over
-    the same runs, shown beside the point estimate as the plan asks (it decides nothing).
+    the same runs, shown beside the point estimate as the plan asks (it decides nothing), and
+    ``a_iqm``, a's IQM (the scale of the effect).
     Comparisons with fewer than two pairs are listed, not tested, and count in the family at
     p = 1: the plan's family is all of them, so an adjusted p never falls as the other tests
     arrive."""
@@ -859,9 +912,10 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
         if len(a) >= 2:
             c = seed_statistics.compare(a, b, paired=True, statistic="iqm")  # the interval and its own test, calibrated
             mde = paired_min_detectable_effect(float((b - a).std(ddof=1)), len(a), alpha / len(comparisons))
-            row.update(diff=c.estimate, ci_low=c.low, ci_high=c.high, p=c.p_value, mde=mde, p_improvement=probability_of_improvement(a, b))
+            row.update(diff=c.estimate, ci_low=c.low, ci_high=c.high, p=c.p_value, mde=mde, p_improvement=probability_of_improvement(a, b),
+                       a_iqm=iqm(a))
         rows.append(row)
-    table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p", "mde", "p_improvement"])
+    table = pd.DataFrame(rows, columns=["comparison", "pairs", "diff", "ci_low", "ci_high", "p", "mde", "p_improvement", "a_iqm"])
     tested = table["p"].notna()
     table["p_holm"] = np.nan
     if tested.any():

@@ -22,7 +22,7 @@ from scipy import optimize, stats
 
 __all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
            "paired_min_detectable_effect", "seeds_needed", "holm", "Comparison", "compare", "STATISTICS", "DESCRIPTIVE_BELOW",
-           "Verdict", "verdicts", "upper_bound"]
+           "Verdict", "verdicts", "upper_bound", "trimmed_interval"]
 
 #: What ``compare`` can compare: the interquartile mean or the plain mean of the per-seed scores.
 STATISTICS = ("iqm", "mean")
@@ -244,6 +244,23 @@ def upper_bound(a: Sequence[float], b: Sequence[float], *, paired: bool, statist
     if not 0.5 < level < 1:
         raise ValueError(f"level must be in (0.5, 1), got {level!r}")
     return compare(a, b, paired=paired, statistic=statistic, alpha=2 * (1 - level)).high
+
+
+def trimmed_interval(values: Sequence[float], alpha: float = 0.05) -> tuple[float, float]:
+    """The two-sided 1-alpha interval of one group's IQM (Tukey-McLaughlin: a t interval on the
+    25%-trimmed mean with the winsorised variance, h - 1 degrees of freedom for the h values kept);
+    the figures' bands, in the same family as ``compare``. Infinite below 2 kept values."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    n = len(x)
+    g = int(_TRIM * n)
+    h = n - 2 * g
+    centre = iqm(x) if n else math.nan
+    if h < 2:
+        return -math.inf, math.inf
+    se = math.sqrt((n - 1) * np.var(_winsorized(x, g), ddof=1) / (h * (h - 1)))
+    half = float(stats.t.ppf(1 - alpha / 2, h - 1)) * se
+    return centre - half, centre + half
 
 
 # -- one verdict rule ------------------------------------------------------------------------------
