@@ -13,13 +13,19 @@ Indexes:
 * ``brute float64`` -- exact distances to every stored state, no filter.
 
     python benchmarks/eecl_cost.py [--sizes 1000 10000 100000] [--steps 2000]
+    python benchmarks/eecl_cost.py --library-path [--rounds 7] [--tag loaded]
+
+``--library-path`` measures ``EECL`` as a library user meets it, a plain script with the BLAS
+threads it has by default, against the CLI's one BLAS thread: each arm in a fresh process, the
+arms in turn, round after round, and the ratio taken within each round.
 """
 
 from __future__ import annotations
 
 import os
 
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+for _var in THREAD_VARS:
     os.environ.setdefault(_var, "1")  # one BLAS thread, as in training processes (before numpy loads)
 
 import argparse
@@ -143,13 +149,80 @@ def time_index(index, stream: np.ndarray, budget_s: float) -> tuple[float, list[
     return (time.perf_counter() - start) / len(got) * 1e6, got
 
 
+#: One library-path measurement, run in a fresh process: EECL(60) filled with 1,000 states
+#: (untimed), then timed over a 6,000-state stream of 60-D states.
+LIBRARY_CHILD = """
+import json, time
+import numpy as np
+from eecl_lite import EECL
+rng = np.random.default_rng(0)
+states = rng.uniform(-1, 1, size=(7000, 60))
+rule = EECL(60)
+for s in states[:1000]:
+    rule.bonus(s)
+start = time.perf_counter()
+got = [rule.bonus(s) for s in states[1000:]]
+us = (time.perf_counter() - start) / len(got) * 1e6
+from threadpoolctl import threadpool_info
+print(json.dumps({"us_per_step": us, "bonus_sum": float(sum(got)),
+                  "blas_threads": [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]}))
+"""
+
+#: The library-path arms: (name, BLAS threads from the environment).
+LIBRARY_ARMS = (("library, default threads", "default"), ("CLI, one BLAS thread", "1"))
+
+
+def library_path(rounds: int, tag: str = "") -> dict:
+    """Every arm once per round, in turn, each in a fresh process; the median per arm and the
+    ratio to the CLI's arm, pair by pair within each round."""
+    import statistics
+    import subprocess
+    import sys
+
+    # processes runnable at the start, this one included (/proc/loadavg's 4th field; the load
+    # average lags by a minute): about 1 on a quiet machine, 3 beside a two-run sweep
+    running = int(Path("/proc/loadavg").read_text().split()[3].split("/")[0]) if Path("/proc/loadavg").exists() else None
+    times: dict[str, list[float]] = {name: [] for name, _ in LIBRARY_ARMS}
+    sums, threads = {}, {}
+    for r in range(rounds):
+        for name, blas in LIBRARY_ARMS:
+            env = {k: v for k, v in os.environ.items() if k not in THREAD_VARS}
+            if blas != "default":
+                env.update(dict.fromkeys(THREAD_VARS, blas))
+            out = json.loads(subprocess.run([sys.executable, "-c", LIBRARY_CHILD], env=env, check=True, capture_output=True, text=True).stdout)
+            times[name].append(out["us_per_step"])
+            sums[name], threads[name] = out["bonus_sum"], out["blas_threads"]
+            print(f"round {r + 1}: {name:40s} {out['us_per_step']:7.1f} us/step (BLAS threads {out['blas_threads']})", flush=True)
+    if len(set(sums.values())) != 1:
+        raise SystemExit(f"the arms gave different bonus sums: {sums}")
+    cli = times["CLI, one BLAS thread"]
+    result = {"rounds": rounds, "runnable_processes_at_start": running, "stream": "EECL(60) with 1,000 stored states, timed over 6,000 uniform 60-D states",
+              "blas_threads": threads, "median_us_per_step": {k: statistics.median(v) for k, v in times.items()},
+              "median_ratio_to_cli": {k: statistics.median(a / b for a, b in zip(v, cli)) for k, v in times.items()},
+              "us_per_step": times}  # fmt: skip
+    from eecl_lite.run_folder import provenance
+
+    result["provenance"] = provenance()
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / f"eecl_library_path{'-' + tag if tag else ''}.json").write_text(json.dumps(result, indent=2) + "\n")
+    for k, v in result["median_ratio_to_cli"].items():
+        print(f"{k:40s} median {result['median_us_per_step'][k]:7.1f} us/step, {v:.2f}x the CLI's")
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--library-path", action="store_true", help="only the library-path measurement (see above)")
+    parser.add_argument("--rounds", type=int, default=7, help="rounds of the library-path measurement")
+    parser.add_argument("--tag", default="", help="suffix of the library-path result's file name (e.g. loaded)")
     parser.add_argument("--sizes", type=int, nargs="+", default=[1000, 3000, 10_000, 30_000, 100_000])
     parser.add_argument("--steps", type=int, default=2000, help="timed steps per index and size")
     parser.add_argument("--lift-states", type=int, default=102_000, help="real Lift states to collect, cached in benchmarks/cache (memories larger than this use random states only)")
     parser.add_argument("--budget", type=float, default=20.0, help="seconds at most per index and size")
     args = parser.parse_args()
+    if args.library_path:
+        library_path(args.rounds, args.tag)
+        return
     import torch
 
     torch.set_num_threads(1)

@@ -1,9 +1,10 @@
 """Checks of the built book that a reader would notice, run by ``make book`` on ``_build/html``.
 
-    python book/check_html.py [_build/html] [--words]
+    python book/check_html.py [_build/html] [--toc _toc.yml] [--words]
 
 Prose is the words of paragraphs and list items outside code and printed text: the text a cell
-writes as Markdown counts, since a reader reads it as the page's own. It fails (exit 1, one line per finding) when:
+writes as Markdown counts, since a reader reads it as the page's own; folded text (a dropdown, a
+hidden cell output) does not, since a reader opens it on purpose. It fails (exit 1, one line per finding) when:
 
 - the intro does not state the answer in a table within its first ``ANSWER_WORDS`` words of prose;
 - a page other than the plans (whose amendments stay as written) has more than ``PAGE_WORDS``;
@@ -39,9 +40,9 @@ def _article(soup: BeautifulSoup) -> Tag:
 
 
 def _in_code(node: Tag) -> bool:
-    """Inside a cell's source, or inside preformatted output."""
-    return node.find_parent("pre") is not None or any(
-        "cell_input" in (parent.get("class") or []) for parent in node.parents if isinstance(parent, Tag))
+    """Inside a cell's source, preformatted output, or a fold (a dropdown or a hidden output)."""
+    return node.find_parent(["pre", "details"]) is not None or any(
+        {"cell_input", "dropdown"} & set(parent.get("class") or []) for parent in node.parents if isinstance(parent, Tag))
 
 
 def prose(article: Tag) -> list[tuple[Tag, int]]:
@@ -96,11 +97,21 @@ def check_page(path: Path) -> tuple[list[str], int]:
     return findings, words
 
 
-def check_book(html: Path, intro: str = "01_intro") -> tuple[list[str], dict[str, int]]:
-    """Every finding on the built book, as ``page: finding`` lines, and every page's prose count."""
-    pages = sorted((html / "book").glob("*.html"))
-    if not pages:
-        raise FileNotFoundError(f"{html}/book has no pages: build the book first (make book)")
+def toc_pages(toc: Path) -> list[str]:
+    """The page names ``_toc.yml`` lists, root first (a build folder may hold stale pages besides)."""
+    import yaml
+
+    spec = yaml.safe_load(toc.read_text(encoding="utf-8"))
+    return [Path(f).name for f in [spec["root"], *(c["file"] for c in spec.get("chapters", []))]]
+
+
+def check_book(html: Path, toc: Path = Path("_toc.yml"), intro: str = "01_intro") -> tuple[list[str], dict[str, int]]:
+    """Every finding on the built book's pages (those ``toc`` lists), as ``page: finding`` lines,
+    and every page's prose count."""
+    pages = [html / "book" / f"{name}.html" for name in toc_pages(toc)]
+    missing = [p.name for p in pages if not p.exists()]
+    if missing:
+        raise FileNotFoundError(f"{html}/book lacks {', '.join(missing)}: build the book first (make book)")
     findings, counts = [], {}
     for page in pages:
         page_findings, counts[page.stem] = check_page(page)
@@ -120,9 +131,10 @@ def check_book(html: Path, intro: str = "01_intro") -> tuple[list[str], dict[str
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python book/check_html.py", description=__doc__.splitlines()[0])
     parser.add_argument("html", nargs="?", type=Path, default=Path("_build/html"))
+    parser.add_argument("--toc", type=Path, default=Path("_toc.yml"), help="the table of contents whose pages are checked")
     parser.add_argument("--words", action="store_true", help="print every page's prose count")
     args = parser.parse_args(argv)
-    findings, counts = check_book(args.html)
+    findings, counts = check_book(args.html, args.toc)
     if args.words:
         for page, count in counts.items():
             print(f"{count:>6,}  {page}")

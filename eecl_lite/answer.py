@@ -30,7 +30,7 @@ from eecl_lite.report import HELD_STEPS, held_success, novel_rate, primary_compa
 from eecl_lite.seed_statistics import compare, upper_bound, verdicts
 from eecl_lite.store import is_done, load_episodes, load_eval_episodes, load_evals
 
-__all__ = ["Answer", "study_answer", "answer_table", "post_hoc", "sign_test", "LEVEL", "main"]
+__all__ = ["Answer", "study_answer", "answer_table", "post_hoc", "finished_pairs", "sign_test", "LEVEL", "main"]
 
 #: The study's convergence level (book/05_plan.md: steps to a mean evaluation return of 100).
 LEVEL = 100.0
@@ -53,7 +53,7 @@ def _late_window(evals: pd.DataFrame, end: int, every: int) -> pd.Series:
     return evals[evals["step"].isin(window)].groupby("run_id")["return_mean"].mean()
 
 
-def _finished_pairs(profile: str, store: str | os.PathLike[str]) -> tuple[int, list[int], dict[str, list]]:
+def finished_pairs(profile: str, store: str | os.PathLike[str]) -> tuple[int, list[int], dict[str, list]]:
     """The headline budget, the seeds whose TD3 and TD3+EECL runs both finished there (the plan's
     and amendment 2's), and those runs by method in seed order."""
     budget = headline_budget(profile, store)
@@ -67,7 +67,7 @@ def _finished_pairs(profile: str, store: str | os.PathLike[str]) -> tuple[int, l
 def study_answer(store: str | os.PathLike[str] | None = None, profile: str = "study") -> Answer | None:
     """The study's answer on every finished seed pair at its headline budget (None: no pair yet)."""
     store = STORES[profile] if store is None else store
-    budget, seeds, pairs = _finished_pairs(profile, store)
+    budget, seeds, pairs = finished_pairs(profile, store)
     if len(seeds) < 2:
         return None
     evals = load_evals(pairs["td3"] + pairs["eecl"], store)
@@ -122,7 +122,7 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
     from eecl_lite.seed_statistics import holm
 
     store = STORES[profile] if store is None else store
-    budget, seeds, pairs = _finished_pairs(profile, store)
+    budget, seeds, pairs = finished_pairs(profile, store)
     if len(seeds) < 2:
         return pd.DataFrame()
     evals = load_evals(pairs["td3"] + pairs["eecl"], store)
