@@ -356,8 +356,7 @@ def replay_match(config: Any, store: Any, replayed: float, logged: float) -> str
     if trained is None or trained == here:
         raise RuntimeError(f"{config.run_id()}: the replay returned {replayed!r}, the run logged {logged!r}, on the same CPU type ({here})")
     digits = next((d for d in range(1, 7) if round(replayed, d) != round(logged, d)), 7)  # enough to show they differ
-    return (f"replayed here with return {replayed:.{digits}f}, not the logged {logged:.{digits}f}: the run trained on {trained}, this "
-            f"replay ran on {here}, whose float kernels round differently, so this is the same start and policy but not a check")
+    return f"a new sample, not a check: return {replayed:.{digits}f}, not the logged {logged:.{digits}f} (trained on {trained}, replayed on {here})"
 
 
 def show_replay(frames: list[np.ndarray], title: str, stills_title: str, every: int = REPLAY_EVERY) -> None:
@@ -815,6 +814,13 @@ class PrimaryComparison:
         other = DIRECTION[interval_side(*self.paired)]
         return "" if other == self.direction else f", which would read {other}"
 
+    def row(self, what: str, verdict: Verdict | str) -> dict[str, Any]:
+        """The comparison as one row of a page's verdict table (the numbers ``sentence`` states)."""
+        return {"analysis": what, "steps": self.budget, "pairs": len(self.seeds), "IQM TD3": iqm(self.td3), "IQM TD3+EECL": iqm(self.eecl),
+                "difference": self.diff, "95% interval (registered, unpaired)": f"[{self.ci_low:.1f}, {self.ci_high:.1f}]",
+                "paired (the deviation)": f"[{self.paired[0]:.1f}, {self.paired[1]:.1f}]", "P(TD3+EECL > TD3)": self.p_improvement,
+                "MDE": self.mde, "verdict": str(verdict)}  # fmt: skip
+
     def sentence(self, what: str, verdict: Verdict | str) -> str:
         """The comparison in one paragraph, opening with ``what`` and ``verdict`` in bold."""
         text = (f"**{what}, {self.budget:,} steps. {verdict}** on {len(self.seeds)} paired seeds: IQM TD3 {iqm(self.td3):.1f}, "
@@ -933,10 +939,11 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     return table
 
 
-def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
+def page_note(configs: Sequence[Any], store: Any, profile: str, provenance: bool = False) -> str:
     """The sentence a results page opens with: which profile it shows, how many of its runs have
-    finished (to which budget), the step each unfinished one's committed logs reach, and the CPU
-    types that trained the started ones."""
+    finished (to which budget), the step each unfinished one's committed logs reach, and (with
+    ``provenance``, on the page where the results begin, so the book says it once) the CPU types
+    that trained the started ones."""
     from collections import Counter
 
     from eecl_lite.store import is_done, is_failed, progress, trained_on
@@ -955,8 +962,8 @@ def page_note(configs: Sequence[Any], store: Any, profile: str) -> str:
     if waiting := sum(step == 0 for _, step in unfinished):
         text += f" {waiting} with no evaluation past step 0 yet (most not started)."
     cpus = Counter(cpu for c in configs if (cpu := trained_on(c, store)))
-    if cpus:  # bit-reproducible on the CPU type that trained them (chapter 14)
+    if cpus and provenance:  # bit-reproducible on the CPU type that trained them (chapter 14)
         text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."
     if not profile.startswith(("study", "paper")):
-        text += " No agent learns Lift at this scale; the book's results are the study's (the chapter 'The study: where it stands')."
+        text += " No agent learns Lift at this scale; the book's results are the study's (the chapter 'The paper's claims tested')."
     return text

@@ -491,10 +491,11 @@ def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
     (tmp_path / moved.run_id() / "progress.json").write_text(json.dumps({"sittings": [
         {"machine": "Linux x86_64, Intel(R) Xeon(R) Processor, 2 cores"}, {"machine": "Linux x86_64, AMD EPYC, 2 cores"}]}))
     assert trained_on(moved, tmp_path) == "x86_64, Intel(R) Xeon(R) Processor then x86_64, AMD EPYC"
-    note = page_note(runs, tmp_path, "study")
+    note = page_note(runs, tmp_path, "study", provenance=True)
+    assert "Trained on" not in page_note(runs, tmp_path, "study")  # said once, on the page where results begin
     assert "0 of 4 runs finished" in note
     assert "Trained on x86_64, AMD EPYC (2 runs); x86_64, Intel(R) Xeon(R) Processor (1 run)." in note  # cores do not matter
-    assert "Trained on" not in page_note(runs[3:], tmp_path, "study")  # not started: nothing to name
+    assert "Trained on" not in page_note(runs[3:], tmp_path, "study", provenance=True)  # not started: nothing to name
     assert "4 with no evaluation past step 0" in note
 
 
