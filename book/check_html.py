@@ -102,7 +102,7 @@ def toc_pages(toc: Path) -> list[str]:
     import yaml
 
     spec = yaml.safe_load(toc.read_text(encoding="utf-8"))
-    return [Path(f).name for f in [spec["root"], *(c["file"] for c in spec.get("chapters", []))]]
+    return [Path(f).name for f in [spec["root"], *(c["file"] for c in spec.get("chapters") or [])]]
 
 
 def check_book(html: Path, toc: Path = Path("_toc.yml"), intro: str = "01_intro") -> tuple[list[str], dict[str, int]]:

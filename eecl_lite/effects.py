@@ -2,8 +2,9 @@
 
 Each effect is TD3+EECL's (or an ablation setting's) against its baseline, with the interval of
 the analysis that produced it: the plan's registered primary comparison, amendment 2's second
-analysis, the early view, the post-hoc rows (Holm-corrected as a family), the ablations (one Holm
-family), and the paper's own setting once its primary runs end. Effects in different units
+analysis, the early view, the post-hoc rows (Holm-corrected as a family), the controls (the plan's
+secondary family), the ablations (one Holm family), and the paper's own setting once its primary
+runs end. Effects in different units
 (return, steps, novel states) share one axis as a percentage of the baseline's own value, signed
 so that right of zero is in the bonus's favour; the baseline's value is taken as fixed, so the
 scaled interval is the raw one divided by it.
@@ -22,7 +23,7 @@ import pandas as pd
 from eecl_lite import paper_setting
 from eecl_lite.answer import LEVEL, post_hoc
 from eecl_lite.experiments import PROFILES, STORES, current_study_runs, headline_budget, primary_runs
-from eecl_lite.report import COLORS, ablation_family, primary_comparison
+from eecl_lite.report import COLORS, ablation_family, primary_comparison, secondary_family
 from eecl_lite.seed_statistics import iqm
 from eecl_lite.store import is_done, load_evals
 
@@ -81,13 +82,24 @@ def _post_hoc(profile: str, store: str | os.PathLike[str]) -> list[Effect]:
     return out
 
 
+def _short(comparison: str) -> str:
+    """A family's "x (b) against y (a)" as a row label: "x vs y"."""
+    return comparison.replace(" (b)", "").replace(" (a)", "").replace(", against ", " vs ").replace(" against ", " vs ")
+
+
 def _ablations(profile: str, store: str | os.PathLike[str]) -> list[Effect]:
     table = ablation_family(profile, store)
     out = []
     for row in table[table["p"].notna()].itertuples(index=False):
-        out.append(Effect(row.comparison.replace(" (b) against ", " vs ").replace(" (a)", ""), "ablations (Holm)", row.diff, row.ci_low,
+        out.append(Effect(_short(row.comparison), "ablations (Holm)", row.diff, row.ci_low,
                           row.ci_high, row.a_iqm, True, True, row.p_holm))
     return out
+
+
+def _controls(profile: str, store: str | os.PathLike[str]) -> list[Effect]:
+    table = secondary_family(profile, store)
+    return [Effect(_short(row.comparison), "controls (Holm)", row.diff, row.ci_low, row.ci_high,
+                   row.a_iqm, True, True, row.p_holm) for row in table[table["p"].notna()].itertuples(index=False)]  # fmt: skip
 
 
 def _paper_setting(profile: str) -> list[Effect]:
@@ -104,15 +116,16 @@ def _paper_setting(profile: str) -> list[Effect]:
 def effects(profile: str = "study", paper_profile: str = "paper", store: str | os.PathLike[str] | None = None) -> pd.DataFrame:
     """Every effect as a row (``Effect``'s fields plus the scaled ``x``, ``x_low``, ``x_high``)."""
     store = STORES[profile] if store is None else store
-    rows = _primary(profile, store) + (_post_hoc(profile, store) if profile == "study" else []) + _ablations(profile, store)
+    rows = _primary(profile, store) + (_post_hoc(profile, store) if profile == "study" else []) + _controls(profile, store)
+    rows += _ablations(profile, store)
     rows += _paper_setting(paper_profile)
     table = pd.DataFrame([asdict(e) | dict(zip(("x", "x_low", "x_high"), e.scaled())) for e in rows if np.isfinite(e.reference) and e.reference])
     return table
 
 
 #: The colour of each group's rows (the report's palette: TD3+EECL's orange for its own comparisons).
-GROUP_COLORS = {"primary comparison": COLORS["eecl"], "post hoc (Holm)": "#555555", "ablations (Holm)": COLORS["decay-only"],
-                "the paper's own setting": COLORS["eecl-std"]}  # fmt: skip
+GROUP_COLORS = {"primary comparison": COLORS["eecl"], "post hoc (Holm)": "#222222", "ablations (Holm)": COLORS["decay-only"],
+                "controls (Holm)": COLORS["eecl-std"], "the paper's own setting": COLORS["eecl-authors-code"]}  # fmt: skip
 
 
 def forest_plot(table: pd.DataFrame, ax=None, limit: float = 250.0):

@@ -26,7 +26,7 @@ from eecl_lite import seed_statistics
 from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable_effect, paired_min_detectable_effect, performance_profile,
                                       probability_of_improvement, seeds_needed)
 
-__all__ = ["iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
+__all__ = ["secondary_family", "iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect",
            "paired_min_detectable_effect", "seeds_needed", "holm",
            "holm_family", "paired_t_p", "PrimaryComparison", "DIRECTION", "extension_comparison", "EXTENSION_WHAT",
            "Verdict", "CLAIM", "primary_comparison", "interval_side", "few_pairs_caution",
@@ -421,9 +421,9 @@ def source(obj: object) -> None:
 #: How the book names the methods.
 LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)", "decay-only": "decay-only control"}
 
-#: One colour per kind of run on every page (``run_kind``): four of seaborn's colorblind palette,
-#: and a dark brown for the authors' code, which sits beside the paper's orange in chapter 4.
-COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#8c510a"}
+#: One colour per kind of run on every page (``run_kind``): five of seaborn's colorblind palette;
+#: the authors' code is its grey, far from the paper's orange that it sits beside in chapter 4.
+COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#949494"}
 
 
 def run_kind(config: Any) -> str:
@@ -936,6 +936,42 @@ def holm_family(comparisons: dict[str, tuple[Sequence[float], Sequence[float]]],
     ]
     # an inconclusive row whose bootstrap interval clears zero only because its few pairs all moved one way says why
     table["caution"] = [few_pairs_caution(*pair) if not v.startswith(("b higher", "b lower")) else "" for pair, v in zip(comparisons.values(), table["verdict"])]
+    return table
+
+
+def secondary_family(profile: str, store: Any = None) -> pd.DataFrame:
+    """The plan's secondary comparisons (book/05_plan.md, comparison 2) as one Holm family
+    (``holm_family``), at the headline's budget, on the headline's runs whose logs reach it,
+    paired by seed: TD3+EECL against decay-only, EECL on standardised states at the selective
+    ε against TD3, and the authors' code against the paper's EECL. ``planned_pairs``: the
+    pairs the plan defines for each (the authors' code has seeds 0-2, the rest 0-4)."""
+    from eecl_lite.experiments import HEADLINE_GROUPS, SELECTIVE_EPS_STD, STORES, current_study_runs, headline_budget
+    from eecl_lite.store import load_evals, progress
+
+    store = store or STORES[profile]
+    budget = headline_budget(profile, store)
+    headline = [c for g, c in current_study_runs(profile, store) if g in HEADLINE_GROUPS]
+    ready = [c for c in headline if progress(c, store) >= budget]
+    by: dict[str, pd.Series] = {}
+    if ready:
+        at = load_evals(ready, store, partial=True).query("step == @budget")
+        kinds = {c.run_id(): run_kind(c) for c in ready}
+        by = {k: g.set_index("seed")["return_mean"] for k, g in at.assign(kind=at["run_id"].map(kinds)).groupby("kind")}
+    pairs = {"TD3+EECL (b) against decay-only (a)": ("decay-only", "eecl"),
+             f"EECL on standardised states, ε = {SELECTIVE_EPS_STD} (b), against TD3 (a)": ("td3", "eecl-std"),
+             "the authors' code (b) against the paper's EECL (a)": ("eecl", "eecl-authors-code")}  # fmt: skip
+
+    def paired(a: str, b: str) -> tuple[np.ndarray, np.ndarray]:
+        if a not in by or b not in by:
+            return np.array([]), np.array([])
+        seeds = sorted(set(by[a].index) & set(by[b].index))
+        return by[a].loc[seeds].to_numpy(), by[b].loc[seeds].to_numpy()
+
+    table = holm_family({name: paired(a, b) for name, (a, b) in pairs.items()})
+    seeds_of = lambda k: {c.seed for c in headline if run_kind(c) == k}  # noqa: E731
+    table["planned_pairs"] = [len(seeds_of(a) & seeds_of(b)) for a, b in pairs.values()]
+    table.insert(1, "a", [a for a, _ in pairs.values()])
+    table.insert(2, "b", [b for _, b in pairs.values()])
     return table
 
 
