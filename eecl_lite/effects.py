@@ -136,7 +136,7 @@ def forest_plot(table: pd.DataFrame, ax=None, limit: float = 250.0):
     import matplotlib.pyplot as plt
 
     if ax is None:
-        _, ax = plt.subplots(figsize=(8, 0.38 * len(table) + 1.2))
+        _, ax = plt.subplots(figsize=(7.5, 0.34 * len(table) + 1.6))
     y = np.arange(len(table))[::-1]
     for yi, row in zip(y, table.itertuples(index=False)):
         colour = GROUP_COLORS.get(row.group, "black")
@@ -152,13 +152,14 @@ def forest_plot(table: pd.DataFrame, ax=None, limit: float = 250.0):
                         textcoords="offset points", ha="right" if row.x > 0 else "left", fontsize=7, color=colour)
     ax.set_xlim(-limit * 1.04, limit * 1.04)
     ax.axvline(0, color="black", lw=0.8)
-    ax.set_yticks(y, list(table["label"]), fontsize=8)
+    ax.set_yticks(y, list(table["label"]), fontsize=9)
     ax.set_xlabel("effect of the bonus, % of the baseline's value\n(right of 0: in the bonus's favour)")
     from matplotlib.lines import Line2D
 
     groups = list(dict.fromkeys(table["group"]))
     handles = [Line2D([], [], color=GROUP_COLORS.get(g, "black"), marker="s" if "Holm" in g else "o", lw=2, label=g) for g in groups]
-    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1), title="squares: Holm-adjusted family", title_fontsize=7)
+    ax.legend(handles=handles, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False,
+              title="squares: Holm-adjusted within their family; circles: a lone test", title_fontsize=8)
     ax.grid(axis="x", alpha=0.3)
     return ax
 

@@ -21,11 +21,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import pandas as pd
+
 from eecl_lite import run_folder as rf
 from eecl_lite.config import ConfigError, RunConfig
 from eecl_lite.store import ensure
 
-__all__ = ["STORE", "MECHANISM_STEPS", "MECHANISM_RUNS", "replay_config", "prefix_matches", "replay", "main"]
+__all__ = ["STORE", "MECHANISM_STEPS", "MECHANISM_RUNS", "replay_config", "prefix_matches", "replay", "mechanism_logs", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
 STORE = ROOT / "data" / "replays"
@@ -69,6 +71,34 @@ def replay(run_dir: str | Path, until: int, store: str | Path = STORE, mechanism
                       "its evaluations differ from the committed run's: a new sample of the seed (another CPU type or package version)"}  # fmt: skip
     rf.write_json(folder / "replay.json", record)
     return record
+
+
+def mechanism_logs(store: str | Path = STORE, runs: Sequence[str] = MECHANISM_RUNS,
+                   source: str | Path = ROOT / "data" / "runs") -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """What the mechanism replays of ``runs`` (committed run ids in ``source``) have logged so far:
+    their ``q_probe.csv`` and ``dead_units.csv`` rows with ``method`` and ``seed`` added, and one
+    row per replay (``method``, ``seed``, ``of``, ``logged to``: its last evaluation, and ``prefix``:
+    "matches the committed run", "a new sample", "matches so far" while it trains, or "not started")."""
+    from eecl_lite.store import progress
+
+    q, dead, state = [], [], []
+    for run in runs:
+        config = replay_config(Path(source) / run, 100_000)
+        folder = Path(store) / config.run_id()
+        record = json.loads((folder / "replay.json").read_text()) if (folder / "replay.json").exists() else None
+        logged = progress(config, store)
+        if record is not None:
+            prefix = "matches the committed run" if record["prefix_matches"] else "a new sample"
+        elif logged:  # still training: its evaluations so far against the committed ones
+            prefix = "matches so far" if prefix_matches(folder, Path(source) / run, logged) else "a new sample"
+        else:
+            prefix = "not started"
+        state.append({"method": config.method, "seed": config.seed, "of": run, "logged to": logged, "prefix": prefix})
+        for name, rows in (("q_probe.csv", q), ("dead_units.csv", dead)):
+            if (folder / name).exists():
+                rows.append(pd.read_csv(folder / name).assign(method=config.method, seed=config.seed))
+    return (pd.concat(q, ignore_index=True) if q else pd.DataFrame(), pd.concat(dead, ignore_index=True) if dead else pd.DataFrame(),
+            pd.DataFrame(state))  # fmt: skip
 
 
 def main(argv: Sequence[str] | None = None) -> int:

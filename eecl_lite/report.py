@@ -311,9 +311,40 @@ def plot_paired_differences(a: Sequence[float], b: Sequence[float], seeds: Seque
         ax.annotate(str(s), (xi, di), xytext=(5, 0), textcoords="offset points", fontsize=7, va="center")
     ax.set_xlim(-0.5, 0.5)
     ax.set_xticks([])
-    ax.set_ylabel(f"TD3+EECL minus TD3, {what} (one dot per seed pair)")
+    ax.set_ylabel(f"TD3+EECL − TD3, {what}")
     ax.grid(axis="y", alpha=0.3)
     return ax
+
+
+def plot_mechanism(q: pd.DataFrame, dead: pd.DataFrame, hue: str, palette: dict[str, Any], axes=None):
+    """The mechanism figure: left, the critics' mean Q at the fixed probe states (solid) beside
+    the discounted return that followed them (dashed), per ``hue`` value and logged step; right,
+    the share of the critics' hidden ReLU units that are dead there (``eecl_lite.mechanism``'s
+    ``q_probe.csv`` and ``dead_units.csv`` rows, with a ``hue`` column added)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import EngFormatter
+
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for name, colour in palette.items():
+        mine = q[q[hue] == name] if len(q) else q
+        if len(mine):
+            by = mine.assign(q=(mine["q1"] + mine["q2"]) / 2).groupby("step")[["q", "mc_return"]].mean()
+            axes[0].plot(by.index, by["q"], color=colour, lw=2, marker="o", ms=3, label=f"{name}: Q")
+            axes[0].plot(by.index, by["mc_return"], color=colour, lw=1.2, ls="--", label=f"{name}: discounted return")
+        d = dead[(dead[hue] == name) & dead["network"].isin(["q1", "q2"])] if len(dead) else dead
+        if len(d):
+            share = d.groupby("step")[["dead", "units"]].sum()
+            axes[1].plot(share.index, 100 * share["dead"] / share["units"], color=colour, lw=2, marker="o", ms=3, label=name)
+    axes[0].set_title("critics' Q at the probe states vs the return that followed", fontsize=9)
+    axes[1].set_title("critics' dead ReLU units (% of hidden units)", fontsize=9)
+    for ax in axes:
+        ax.set_xlabel("environment steps")
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))
+        ax.grid(alpha=0.3)
+        if ax.has_data():
+            ax.legend(fontsize=7)
+    return axes
 
 
 #: Every how many control steps a replay keeps a frame (the stills' time stamps follow from it).
@@ -423,7 +454,8 @@ LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EE
 
 #: One colour per kind of run on every page (``run_kind``): five of seaborn's colorblind palette;
 #: the authors' code is its grey, far from the paper's orange that it sits beside in chapter 4.
-COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#949494"}
+COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#949494",
+          "td3-authors": "#56b4e9"}  # the authors' TD3 (the paper's own setting): TD3's hue, lighter
 
 
 def run_kind(config: Any) -> str:
@@ -508,7 +540,8 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
         tests = family[mine].drop(columns="knob").reset_index(drop=True)
         tested = int(family["p_holm"].notna().sum())
         about = (f"each value against the paper's {knob_text(paper_value)}, paired by seed: the IQM difference of the evaluation return at "
-                 f"{steps:,} steps with its 95% paired bootstrap interval and a paired t-test, Holm-corrected across the plan's "
+                 f"{steps:,} steps with its calibrated 95% interval and test (Yuen's test for dependent trimmed means, "
+                 f"seed_statistics.compare), Holm-corrected across the plan's "
                  f"{len(family)} ablation tests")
         if tested < len(family):
             about += f", the {len(family) - tested} not yet computable counted at p = 1"

@@ -48,8 +48,13 @@ def html_table(frame: pd.DataFrame | pd.Series, *, caption: str | None = None, f
             raise KeyError(f"formats: no column {unknown} in the table (columns: {[str(c) for c in frame.columns]})")
     uid = hashlib.sha256(f"{caption}|{list(map(str, frame.columns))}".encode()).hexdigest()[:8]
     styler = frame.style.set_uuid(uid).format(formats, na_rep=na_rep, precision=precision, thousands=",")
+    for axis in (0, 1):  # 0.1, 1.7, 0.991027: a value as it was set
+        styler = styler.format_index(lambda v: f"{v:g}" if isinstance(v, float) else v, axis=axis)
+    styler = styler.set_table_styles([{"selector": "th, td", "props": "padding: 0.15em 0.6em; font-size: 0.9em;"},
+                                      {"selector": "caption", "props": "caption-side: top; font-weight: 600;"}])
     if caption:
         styler = styler.set_caption(caption)
     if not index:
         styler = styler.hide(axis="index")
-    return Table(frame, styler.to_html())
+    # a wide table scrolls inside the page's column rather than running past it
+    return Table(frame, f'<div style="overflow-x: auto;">{styler.to_html()}</div>')
