@@ -74,8 +74,8 @@ def replay(run_dir: str | Path, until: int, store: str | Path = STORE, mechanism
 
 
 def mechanism_logs(store: str | Path = STORE, runs: Sequence[str] = MECHANISM_RUNS,
-                   source: str | Path = ROOT / "data" / "runs") -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    """What the mechanism replays of ``runs`` (committed run ids in ``source``) have logged so far:
+                   source: str | Path = ROOT / "data" / "runs", until: int = 100_000) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """What the replays to ``until`` of ``runs`` (committed run ids in ``source``) have logged so far:
     their ``q_probe.csv`` and ``dead_units.csv`` rows with ``method`` and ``seed`` added, and one
     row per replay (``method``, ``seed``, ``of``, ``logged to``: its last evaluation, and ``prefix``:
     "matches the committed run", "a new sample", "matches so far" while it trains, or "not started")."""
@@ -83,7 +83,7 @@ def mechanism_logs(store: str | Path = STORE, runs: Sequence[str] = MECHANISM_RU
 
     q, dead, state = [], [], []
     for run in runs:
-        config = replay_config(Path(source) / run, 100_000)
+        config = replay_config(Path(source) / run, until)
         folder = Path(store) / config.run_id()
         record = json.loads((folder / "replay.json").read_text()) if (folder / "replay.json").exists() else None
         logged = progress(config, store)

@@ -6,7 +6,7 @@ import pytest
 
 from eecl_lite import RunConfig
 from eecl_lite.config import ConfigError
-from eecl_lite.replay import MECHANISM_RUNS, ROOT, prefix_matches, replay
+from eecl_lite.replay import MECHANISM_RUNS, ROOT, mechanism_logs, prefix_matches, replay
 from eecl_lite.train import train
 
 
@@ -19,6 +19,9 @@ def test_a_replayed_prefix_matches_the_committed_run_and_adds_the_mechanism_logs
     folder = next((tmp_path / "replays").glob("*/replay.json")).parent
     assert (folder / "q_probe.csv").exists() and (folder / "dead_units.csv").exists()
     assert prefix_matches(folder, committed, 400)
+    q, dead, state = mechanism_logs(tmp_path / "replays", [committed.name], tmp_path / "runs", until=400)
+    assert state.to_dict("records") == [{"method": "eecl", "seed": 0, "of": committed.name, "logged to": 400, "prefix": "matches the committed run"}]
+    assert set(q["step"]) == set(dead["step"]) == {200, 400} and set(q["method"]) == {"eecl"}
     lines = (folder / "evals.csv").read_text().splitlines()
     (folder / "evals.csv").write_text("\n".join([lines[0], lines[1].replace(lines[1].split(",")[1], "0.0", 1), *lines[2:]]) + "\n")
     assert not prefix_matches(folder, committed, 400)  # a different number is caught
