@@ -17,6 +17,8 @@ import tempfile
 import threading
 from pathlib import Path
 
+from check_html import toc_pages  # this folder's own module: run as a script, it is on the path
+
 ROOT = Path(__file__).resolve().parent.parent
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--hide-scrollbars", "--virtual-time-budget=8000"]  # fmt: skip
@@ -33,7 +35,7 @@ def main() -> None:
     chrome = shutil.which("chromium") or shutil.which("chromium-browser")
     if chrome is None:
         raise SystemExit("chromium not found: apt-get install chromium")
-    pages = args.pages or sorted(p.stem for p in (html / "book").glob("*.html"))
+    pages = args.pages or toc_pages(ROOT / "_toc.yml")  # the book's pages, not stale ones a build folder keeps
     for page in pages:
         text = (html / "book" / f"{page}.html").read_text()
         remote = [s for s in ("https://", "http://") if f'src="{s}' in text]

@@ -427,9 +427,9 @@ def plot_knob(runs: pd.DataFrame, knob: str, metric: str = "final", ax=None, bas
     sns.stripplot(data=runs, x=knob, y=metric, order=order, color="0.35", size=6, jitter=0.08, ax=ax)
     # the mean of each value, without an interval: three seeds' bootstrap interval is only their range
     sns.pointplot(data=runs, x=knob, y=metric, order=order, errorbar=None, color="k", markers="D", linestyles="-", ax=ax)
-    if baseline is not None:  # labelled at its right end, where no point can be under the label
-        ax.axhline(baseline, color=COLORS["td3"], ls="--", lw=1.2)
-        ax.annotate("TD3 (no bonus),\nmean", xy=(1.01, baseline), xycoords=("axes fraction", "data"), va="center", fontsize=8, color=COLORS["td3"])
+    if baseline is not None:  # in the legend, inside the axes: a label beside the axes was clipped
+        ax.axhline(baseline, color=COLORS["td3"], ls="--", lw=1.2, label="TD3 (no bonus), mean")
+        ax.legend(fontsize=8, loc="best", framealpha=0.9)
     ax.set_xlabel(label or knob)
     ax.set_ylabel({"final": "final evaluation return", "auc": "mean return over evaluations"}.get(metric, metric))
     ax.grid(alpha=0.3)
