@@ -51,7 +51,7 @@ def html_table(frame: pd.DataFrame | pd.Series, *, caption: str | None = None, f
     for axis in (0, 1):  # 0.1, 1.7, 0.991027: a value as it was set
         styler = styler.format_index(lambda v: f"{v:g}" if isinstance(v, float) else v, axis=axis)
     styler = styler.set_table_styles([{"selector": "th, td", "props": "padding: 0.15em 0.6em; font-size: 0.9em;"},
-                                      {"selector": "caption", "props": "caption-side: top; font-weight: 600;"}])
+                                      {"selector": "caption", "props": "caption-side: top; font-weight: 600; text-align: left;"}])
     if caption:
         styler = styler.set_caption(caption)
     if not index:
