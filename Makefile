@@ -136,7 +136,7 @@ $(addprefix book/,$(addsuffix .ipynb,03_eecl 06_comparison 04_paper_vs_code 14_r
 # intro's answer reads both stores, and the study's post-hoc rows and mechanism figure the final
 # policies' evaluations and the mechanism replays.
 book/09_paper_setting.ipynb book/01_intro.ipynb: $(wildcard data/authors/*/evals.csv data/authors/*/result.json data/authors/*/final_eval.csv)
-book/07_claims.ipynb: $(wildcard data/runs/*/final_eval.csv data/replays/*/q_probe.csv data/replays/*/replay.json)
+book/07_claims.ipynb: $(wildcard data/runs/*/final_eval.csv data/replays/*/evals.csv data/replays/*/q_probe.csv data/replays/*/dead_units.csv data/replays/*/replay.json)
 # The reproducing page tables every other chapter's execution time, so it runs after them.
 book/14_reproducing.ipynb: $(filter-out book/14_reproducing.ipynb,$(EXECUTED))
 # The performance page plots the benchmarks' results.

@@ -106,6 +106,7 @@ def sign_test(a: np.ndarray, b: np.ndarray) -> tuple[int, int, float]:
     from scipy import stats
 
     d = np.asarray(b, float) - np.asarray(a, float)
+    d = d[np.isfinite(d)]  # a pair with a missing score votes neither way
     up, n = int((d > 0).sum()), int((d != 0).sum())
     return up, n, float(stats.binomtest(up, n, 0.5).pvalue) if n else 1.0
 

@@ -6,7 +6,8 @@ analysis, the early view, the post-hoc rows (Holm-corrected as a family), the co
 secondary family), the ablations (one Holm family), and the paper's own setting once its primary
 runs end. Effects in different units
 (return, steps, novel states) share one axis as a percentage of the baseline's own value, signed
-so that right of zero is in the bonus's favour; the baseline's value is taken as fixed, so the
+so that right of zero favours b (the bonus against TD3; for the ablations and the authors' code,
+the setting tested against the paper's EECL); the baseline's value is taken as fixed, so the
 scaled interval is the raw one divided by it.
 
 ``python -m eecl_lite.effects`` prints the table.
@@ -25,7 +26,7 @@ from eecl_lite.answer import LEVEL, post_hoc
 from eecl_lite.experiments import PROFILES, STORES, current_study_runs, headline_budget, primary_runs
 from eecl_lite.report import COLORS, ablation_family, primary_comparison, secondary_family
 from eecl_lite.seed_statistics import iqm
-from eecl_lite.store import is_done, load_evals
+from eecl_lite.store import is_done, is_failed, load_evals
 
 __all__ = ["Effect", "effects", "forest_plot", "main"]
 
@@ -61,14 +62,18 @@ def _primary(profile: str, store: str | os.PathLike[str]) -> list[Effect]:
     if not done:
         return []
     evals = load_evals(done, store)
-    plan_seeds = sorted({c.seed for c in planned})
+    plan = evals[evals["seed"].isin({c.seed for c in planned})]
+    analyses = [("registered: IQM at {step:,}, {pairs} pairs (unpaired Yuen)", plan, budget),
+                ("early view: IQM at {step:,}, {pairs} pairs", plan, first)]
+    # amendment 2's second analysis is computed once, when every added run has ended (extension_comparison's rule)
+    if added and all(is_done(c, store) or is_failed(c, store) for c in added):
+        analyses.insert(1, ("amendment 2: IQM at {step:,}, all {pairs} pairs (unpaired Yuen)", evals, budget))
     out = []
-    for label, rows, step in ((f"registered: IQM at {budget:,}, {len(plan_seeds)} pairs (unpaired Yuen)", evals[evals["seed"].isin(plan_seeds)], budget),
-                              (f"amendment 2: IQM at {budget:,}, all pairs (unpaired Yuen)", evals, budget),
-                              (f"early view: IQM at {first:,}, {len(plan_seeds)} pairs", evals[evals["seed"].isin(plan_seeds)], first)):  # fmt: skip
+    for label, rows, step in analyses:
         r = primary_comparison(rows, step)
-        if r is not None and (label.startswith("registered") or len(r.seeds) > len(plan_seeds) or not label.startswith("amendment")):
-            out.append(Effect(label, "primary comparison", r.diff, r.ci_low, r.ci_high, iqm(r.td3), True, False, np.nan))
+        if r is not None:
+            out.append(Effect(label.format(step=step, pairs=len(r.seeds)), "primary comparison", r.diff, r.ci_low, r.ci_high, iqm(r.td3),
+                              True, False, np.nan))
     return out
 
 
@@ -119,7 +124,8 @@ def effects(profile: str = "study", paper_profile: str = "paper", store: str | o
     rows = _primary(profile, store) + (_post_hoc(profile, store) if profile == "study" else []) + _controls(profile, store)
     rows += _ablations(profile, store)
     rows += _paper_setting(paper_profile)
-    table = pd.DataFrame([asdict(e) | dict(zip(("x", "x_low", "x_high"), e.scaled())) for e in rows if np.isfinite(e.reference) and e.reference])
+    shown = [e for e in rows if np.isfinite(e.reference) and e.reference and np.isfinite(e.estimate)]  # a scale and a point to draw
+    table = pd.DataFrame([asdict(e) | dict(zip(("x", "x_low", "x_high"), e.scaled())) for e in shown])
     return table
 
 
@@ -140,7 +146,7 @@ def forest_plot(table: pd.DataFrame, ax=None, limit: float = 250.0):
     y = np.arange(len(table))[::-1]
     for yi, row in zip(y, table.itertuples(index=False)):
         colour = GROUP_COLORS.get(row.group, "black")
-        lo, hi = max(row.x_low, -limit), min(row.x_high, limit)
+        lo, hi = np.clip([row.x_low, row.x_high], -limit, limit)
         ax.plot([lo, hi], [yi, yi], color=colour, lw=2)
         for end, edge, marker in ((row.x_low, -limit, "<"), (row.x_high, limit, ">")):
             if not end > -limit if edge < 0 else not end < limit:
@@ -153,7 +159,7 @@ def forest_plot(table: pd.DataFrame, ax=None, limit: float = 250.0):
     ax.set_xlim(-limit * 1.04, limit * 1.04)
     ax.axvline(0, color="black", lw=0.8)
     ax.set_yticks(y, list(table["label"]), fontsize=9)
-    ax.set_xlabel("effect of the bonus, % of the baseline's value\n(right of 0: in the bonus's favour)")
+    ax.set_xlabel("effect, % of the baseline's value\n(right of 0: in favour of the bonus, or of the setting tested)")
     from matplotlib.lines import Line2D
 
     groups = list(dict.fromkeys(table["group"]))

@@ -306,7 +306,7 @@ def plot_paired_differences(a: Sequence[float], b: Sequence[float], seeds: Seque
     d = np.asarray(b, float) - np.asarray(a, float)
     x = np.zeros_like(d) + np.linspace(-0.12, 0.12, len(d)) if len(d) > 1 else np.zeros_like(d)
     ax.axhline(0, color="black", lw=0.8)
-    ax.scatter(x, d, color=["#0173b2" if v < 0 else "#de8f05" for v in d], s=36, zorder=3)
+    ax.scatter(x, d, color=[COLORS["td3"] if v < 0 else COLORS["eecl"] if v > 0 else "0.5" for v in d], s=36, zorder=3)  # grey: a tie
     for xi, di, s in zip(x, d, seeds):
         ax.annotate(str(s), (xi, di), xytext=(5, 0), textcoords="offset points", fontsize=7, va="center")
     ax.set_xlim(-0.5, 0.5)

@@ -43,13 +43,13 @@ def html_table(frame: pd.DataFrame | pd.Series, *, caption: str | None = None, f
     if isinstance(frame, pd.Series):
         frame = frame.to_frame()
     if isinstance(formats, Mapping):
-        unknown = sorted(set(formats) - {str(c) for c in frame.columns})
+        unknown = [k for k in formats if k not in frame.columns]  # pandas would skip them silently
         if unknown:
-            raise KeyError(f"formats: no column {unknown} in the table (columns: {[str(c) for c in frame.columns]})")
+            raise KeyError(f"formats: no column {unknown} in the table (columns: {list(frame.columns)})")
     uid = hashlib.sha256(f"{caption}|{list(map(str, frame.columns))}".encode()).hexdigest()[:8]
     styler = frame.style.set_uuid(uid).format(formats, na_rep=na_rep, precision=precision, thousands=",")
     for axis in (0, 1):  # 0.1, 1.7, 0.991027: a value as it was set
-        styler = styler.format_index(lambda v: f"{v:g}" if isinstance(v, float) else v, axis=axis)
+        styler = styler.format_index(lambda v: f"{v:.12g}" if isinstance(v, float) else v, axis=axis)
     styler = styler.set_table_styles([{"selector": "th, td", "props": "padding: 0.15em 0.6em; font-size: 0.9em;"},
                                       {"selector": "caption", "props": "caption-side: top; font-weight: 600; text-align: left;"}])
     if caption:

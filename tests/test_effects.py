@@ -23,8 +23,8 @@ def test_trimmed_interval_covers_the_iqm_at_its_nominal_rate():
     rng = np.random.default_rng(42)
     covered = [lo <= 0.0 <= hi for lo, hi in (trimmed_interval(rng.normal(size=10)) for _ in range(2000))]
     assert 0.92 <= np.mean(covered) <= 0.98
-    lo, hi = trimmed_interval([1.0, 2.0, 3.0, 4.0, 50.0])
-    assert lo < iqm([1.0, 2.0, 3.0, 4.0, 50.0]) < hi
+    lo, hi = trimmed_interval([1.0, 2.0, 3.0, 4.0, 50.0])  # winsorised [2, 2, 3, 4, 4]: variance 1, se sqrt(2/3), t(0.975, 2)
+    assert iqm([1.0, 2.0, 3.0, 4.0, 50.0]) == 3.0 and (lo, hi) == pytest.approx((3 - 4.302653 * (2 / 3) ** 0.5, 3 + 4.302653 * (2 / 3) ** 0.5))
     assert trimmed_interval([1.0]) == (-np.inf, np.inf)
 
 

@@ -30,3 +30,15 @@ def test_hidden_index_and_missing_values():
 def test_format_for_an_unknown_column_is_an_error():
     with pytest.raises(KeyError, match="no column"):
         html_table(frame(), formats={"retrun": "{:.1f}"})
+
+
+def test_format_keys_are_the_columns_themselves_not_their_text():
+    frame = pd.DataFrame({500_000: [1.234], "a": [2.0]})
+    assert "1.23" in html_table(frame, formats={500_000: "{:.2f}"})._repr_html_()
+    with pytest.raises(KeyError, match="no column"):
+        html_table(frame, formats={"500000": "{:.2f}"})  # pandas would skip it silently
+
+
+def test_index_values_show_as_set():
+    html = html_table(pd.DataFrame({"x": [1.0, 2.0]}, index=[0.991027, 1234567.0]))._repr_html_()
+    assert "0.991027" in html and "1234567" in html and "e+06" not in html
