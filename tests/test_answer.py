@@ -17,9 +17,10 @@ def test_the_readme_states_the_answer_the_committed_logs_give():
         if claim == "held success":
             continue
         word = re.search(r"\*\*(\w+)\*\*", cell).group(1)
-        numbers = re.findall(r"[-+]?[\d,]+\.?\d*", cell.split(":", 1)[1])
+        number = r"[-+]?\d{1,3}(?:,\d{3})*(?:\.\d+)?"
+        estimate, low, high = re.search(rf": ({number}) [^\[]*\[({number}), ({number})\]", cell).groups()  # the estimate and its interval
         assert word in section, f"{claim}: the README lacks the verdict {word!r}"
-        for n in numbers[:3]:  # the estimate and its interval
+        for n in (estimate, low, high):
             assert n.lstrip("+") in section, f"{claim}: the README lacks {n} ({cell})"
     registered = re.findall(r"[-+]?\d+\.\d", study.registered)  # the plan's registered verdict: estimate and interval
     assert registered and all(n in section for n in registered), study.registered
