@@ -25,7 +25,7 @@ import pandas as pd
 
 from eecl_lite import run_folder as rf
 from eecl_lite.config import ConfigError, RunConfig
-from eecl_lite.store import ensure
+from eecl_lite.store import ensure, is_done
 
 __all__ = ["STORE", "MECHANISM_STEPS", "MECHANISM_RUNS", "replay_config", "prefix_matches", "replay", "mechanism_logs", "main"]
 
@@ -61,10 +61,13 @@ def prefix_matches(replayed: Path, committed: Path, until: int) -> bool:
 
 
 def replay(run_dir: str | Path, until: int, store: str | Path = STORE, mechanism_at: Sequence[int] = MECHANISM_STEPS) -> dict:
-    """Train the replay (resumable, like any run), then record whether it matches the log."""
+    """Train the replay (resumable, like any run), then record whether it matches the log; a
+    replay stopped before ``until`` (a pause) records nothing and says so (``prefix_matches`` None)."""
     run_dir = Path(run_dir)
     config = replay_config(run_dir, until, mechanism_at)
     folder = ensure([config], store)[0]
+    if not is_done(config, store):  # paused: its evaluations so far are no verdict on the prefix
+        return {"of": run_dir.name, "until": until, "prefix_matches": None, "note": "stopped before its budget (paused); it resumes"}
     matches = prefix_matches(folder, run_dir, until)
     record = {"of": run_dir.name, "until": until, "prefix_matches": matches,
               "note": "the committed run's prefix, reproduced row for row" if matches else
@@ -117,6 +120,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for run in runs:
         r = replay(run, args.until, args.store)
         print(f"{run.name} to {args.until:,}: {r['note']}", flush=True)
+        if r["prefix_matches"] is None:
+            break  # paused: the rest wait for the next start
     return 0
 
 

@@ -38,3 +38,16 @@ def test_the_mechanism_replays_are_the_studys_td3_eecl_and_decay_only_seeds_0_to
         assert config.method != "eecl" or config.eecl.threshold == 0.1
         seen.add((config.method, config.seed))
     assert seen == {(m, s) for m in ("td3", "eecl", "decay-only") for s in (0, 1, 2)}
+
+
+def test_a_paused_replay_records_no_verdict_on_the_prefix(tmp_path):
+    from eecl_lite import run_folder as rf
+
+    config = RunConfig(env="Pendulum-v1", method="td3", total_steps=400, eval_every=200, eval_episodes=1).replace(
+        hidden_sizes=(16, 16), start_steps=100, batch_size=16)
+    committed = train(config, tmp_path / "runs")
+    (tmp_path / "replays").mkdir()
+    (tmp_path / "replays" / rf.PAUSE_FILE).touch()  # a pause before the replay starts
+    record = replay(committed, 400, tmp_path / "replays")
+    assert record["prefix_matches"] is None and "paused" in record["note"]
+    assert not list((tmp_path / "replays").glob("*/replay.json"))
