@@ -26,7 +26,7 @@ from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parent / "results"
 HORIZON = 200
-PHASES = ("act", "eecl", "env", "sample", "update")
+PHASES = ("act", "bonus", "env", "sample", "update")
 
 
 def timers(seed: int, total: int) -> dict[str, float]:
@@ -60,13 +60,13 @@ def main() -> None:
             short, long = (pool.apply(timers, (seed, n)) for n in (warm, warm + args.steps))
             phase = {p: (long[p] - short[p]) / args.steps * 1e3 for p in PHASES}
             step_ms = sum(phase.values())
-            rows.append({"seed": seed, "step_ms": step_ms, **{f"{p}_ms": v for p, v in phase.items()}, "eecl_share": phase["eecl"] / step_ms})
+            rows.append({"seed": seed, "step_ms": step_ms, **{f"{p}_ms": v for p, v in phase.items()}, "eecl_share": phase["bonus"] / step_ms})
             print(rows[-1], flush=True)
     df = pd.DataFrame(rows)
     boot = np.random.default_rng(0).choice(df["eecl_share"].to_numpy(), size=(10_000, len(df))).mean(axis=1)
     summary = {**provenance(), "seeds": args.seeds, "steps": args.steps, "eecl_share_mean": float(df["eecl_share"].mean()),
                "eecl_share_ci95": [float(np.quantile(boot, 0.025)), float(np.quantile(boot, 0.975))],
-               "eecl_ms_mean": float(df["eecl_ms"].mean()), "step_ms_mean": float(df["step_ms"].mean())}  # fmt: skip
+               "eecl_ms_mean": float(df["bonus_ms"].mean()), "step_ms_mean": float(df["step_ms"].mean())}  # fmt: skip
     RESULTS.mkdir(exist_ok=True)
     df.to_csv(RESULTS / "eecl_share.csv", index=False)
     (RESULTS / "eecl_share.json").write_text(json.dumps(summary, indent=1) + "\n")

@@ -1,32 +1,32 @@
-"""Exploration bonuses behind one small protocol, and the modules each method uses.
+"""Exploration bonuses behind one small protocol, and the modules a run's method builds.
 
 A bonus module scores each state it is shown (``bonus(state) -> float``; it may remember the
-state), counts what it found new (``n_novel``) and saves and restores itself exactly
-(``state_dict`` / ``load_state_dict``). ``EECL`` is one; ``DecayOnly`` is the control that pays
-EECL's schedule at every step with no novelty test; a module with ``r_max = 0`` only measures.
+state), counts what it found new (``n_novel``), learns from a batch of the states it scores
+(``update(states)``; a no-op for a bonus that does not learn) and saves and restores itself
+exactly (``state_dict`` / ``load_state_dict``). ``EECL`` is one; ``DecayOnly`` is the control
+that pays EECL's schedule at every step with no novelty test; a module with ``r_max = 0`` only
+measures.
 
-``BONUS_METHODS`` is the registry: each method (``RunConfig.method``) names a builder of its
-modules. A new bonus is its module class plus one ``@method("name")`` builder here (and its name
-in ``config.METHODS``, which validates configs before any of this is imported).
+Which modules a run builds is its method's (``eecl_lite.method``, one file per method in
+``eecl_lite/methods``); ``bonus_modules`` asks the registry.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, Protocol
 
 import numpy as np
 
+from eecl_lite import method as method_registry
 from eecl_lite.config import RunConfig
 from eecl_lite.eecl import EECL
 from eecl_lite.standardize import Standardizer
 
-__all__ = ["Bonus", "DecayOnly", "OnStandardized", "BONUS_METHODS", "method", "bonus_modules", "probe_modules", "bonus_schedules", "bonus_ceiling", "AUTHORS_SECOND_MODULE",
-           "SCORES_STATE_BEFORE_STEP"]
+__all__ = ["Bonus", "DecayOnly", "OnStandardized", "eecl_module", "EECL_FIELDS", "bonus_modules", "probe_modules", "bonus_schedules", "bonus_ceiling",
+           "AUTHORS_SECOND_MODULE"]
 
-#: Methods whose bonus scores the state s before ``env.step`` (the authors' code); every other
-#: method with bonus modules scores s' after it, as the paper's Algorithm 1 does.
-SCORES_STATE_BEFORE_STEP = frozenset({"eecl-authors-code"})
+#: The fields of ``EECLConfig`` an EECL module reads (a method that builds one reads them all).
+EECL_FIELDS = frozenset({"threshold", "max_exploration_reward", "reward_decay", "max_states", "standardize"})
 
 #: The second EECL module that the authors' ``main.py`` builds (r_max, decay).
 AUTHORS_SECOND_MODULE = {"max_exploration_reward": 0.5, "reward_decay": 0.999}
@@ -36,6 +36,7 @@ class Bonus(Protocol):
     n_novel: int
 
     def bonus(self, state: np.ndarray) -> float: ...
+    def update(self, states: np.ndarray) -> None: ...
     def state_dict(self) -> dict[str, Any]: ...
     def load_state_dict(self, state: dict[str, Any]) -> None: ...
 
@@ -52,6 +53,9 @@ class DecayOnly:
         r_e = self.max_exploration_reward * self.reward_decay**self.n_novel
         self.n_novel += 1
         return r_e
+
+    def update(self, states: np.ndarray) -> None:
+        """The schedule learns nothing."""
 
     def state_dict(self) -> dict[str, Any]:
         return {"n_novel": self.n_novel}
@@ -76,6 +80,9 @@ class OnStandardized:
     def bonus(self, state: np.ndarray) -> float:
         return self.module.bonus(self.standardizer(state))
 
+    def update(self, states: np.ndarray) -> None:
+        self.module.update(self.standardizer(states))
+
     def state_dict(self) -> dict[str, Any]:
         return self.module.state_dict()
 
@@ -83,7 +90,9 @@ class OnStandardized:
         self.module.load_state_dict(state)
 
 
-def _eecl(config: RunConfig, state_dim: int, **changes: Any) -> Bonus:
+def eecl_module(config: RunConfig, state_dim: int, **changes: Any) -> Bonus:
+    """An EECL module with the run's knobs (``changes`` overriding some), on standardised states
+    when the run says so."""
     e = config.eecl
     knobs = {"threshold": e.threshold, "max_exploration_reward": e.max_exploration_reward, "reward_decay": e.reward_decay,
              "max_states": e.max_states, **changes}  # fmt: skip
@@ -91,50 +100,19 @@ def _eecl(config: RunConfig, state_dim: int, **changes: Any) -> Bonus:
     return OnStandardized(module, Standardizer(config.observation_set, state_dim)) if e.standardize else module
 
 
-#: method name -> builder of the modules whose bonuses are summed into the stored reward.
-BONUS_METHODS: dict[str, Callable[[RunConfig, int], list[Bonus]]] = {}
-
-
-def method(name: str) -> Callable[[Callable[[RunConfig, int], list[Bonus]]], Callable[[RunConfig, int], list[Bonus]]]:
-    """Register a method's module builder under ``name``."""
-
-    def register(builder: Callable[[RunConfig, int], list[Bonus]]) -> Callable[[RunConfig, int], list[Bonus]]:
-        BONUS_METHODS[name] = builder
-        return builder
-
-    return register
-
-
-@method("td3")
-def _td3(config: RunConfig, state_dim: int) -> list[Bonus]:
-    return []
-
-
-@method("eecl")
-def _paper(config: RunConfig, state_dim: int) -> list[Bonus]:
-    return [_eecl(config, state_dim)]
-
-
-@method("eecl-authors-code")
-def _authors(config: RunConfig, state_dim: int) -> list[Bonus]:
-    return [_eecl(config, state_dim), _eecl(config, state_dim, **AUTHORS_SECOND_MODULE)]
-
-
-@method("decay-only")
-def _decay_only(config: RunConfig, state_dim: int) -> list[Bonus]:
-    return [DecayOnly(config.eecl.max_exploration_reward, config.eecl.reward_decay)]
-
-
 def bonus_modules(config: RunConfig, state_dim: int) -> list[Bonus]:
-    """The modules whose bonuses are summed into the stored reward (none for td3)."""
-    return BONUS_METHODS[config.method](config, state_dim)
+    """The modules whose bonuses are summed into the stored reward (none for td3): its method's."""
+    return method_registry.get(config.method).build(config, state_dim)
 
 
 def bonus_schedules(config: RunConfig) -> list[tuple[float, float]]:
     """``(r_max, gamma_e)`` of each module ``bonus_modules`` builds for ``config``, read off modules
     built on one-number raw states (a schedule never depends on the states or their transform)."""
     plain = config.replace(standardize=False) if config.eecl.standardize else config
-    return [(float(m.max_exploration_reward), float(m.reward_decay)) for m in bonus_modules(plain, 1)]  # type: ignore[attr-defined]
+    modules = bonus_modules(plain, 1)
+    if not all(hasattr(m, "reward_decay") for m in modules):
+        raise ValueError(f"method {config.method}: its bonus follows no r_max * gamma_e**n schedule")
+    return [(float(m.max_exploration_reward), float(m.reward_decay)) for m in modules]  # type: ignore[attr-defined]
 
 
 def bonus_ceiling(config: RunConfig) -> float:

@@ -12,7 +12,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from eecl_lite.config import ARITHMETICS, ENV_BACKENDS, METHODS, OBSERVATION_SETS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
+from eecl_lite import method as method_registry
+from eecl_lite.config import ARITHMETICS, ENV_BACKENDS, OBSERVATION_SETS, ConfigError, EECLConfig, RunConfig, TD3Config, field_docs
 from eecl_lite.run_folder import EXIT_FAILED, EXIT_IO, EXIT_LOCKED, EXIT_NO_MEMORY, EXIT_PAUSED, RunLocked
 
 __all__ = ["main", "build_parser", "config_from_args", "config_to_argv", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED"]
@@ -47,7 +48,7 @@ def _add_fields(group: argparse._ArgumentGroup, cls: type, skip: tuple[str, ...]
         else:
             kwargs: dict[str, Any] = {"type": _PARSERS[f.type], "default": default, "help": help_text}
             if f.name == "method":
-                kwargs["choices"] = METHODS
+                kwargs["choices"] = method_registry.names()
             if f.name == "observation_set":
                 kwargs["choices"] = OBSERVATION_SETS
             if f.name == "env_backend":

@@ -18,11 +18,11 @@ from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
 
-__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "METHODS", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS", "ARITHMETICS",
+from eecl_lite import method as method_registry
+
+__all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS", "ARITHMETICS",
            "SETTINGS", "AUTHORS_CONTROLLERS", "AUTHORS_TD3", "AUTHORS_SETTING"]
 
-#: Methods of joining a bonus to TD3; see ``eecl_lite.train``.
-METHODS = ("td3", "eecl", "eecl-authors-code", "decay-only")
 #: Lift observation sets: robosuite 1.5.2's default (60-D) and the one robosuite 1.4.0 produced
 #: for the authors' code (42-D: no joint_acc, joint_pos or eef_quat_site); see ``eecl_lite.envs``.
 OBSERVATION_SETS = ("robosuite-1.5.2", "robosuite-1.4.0")
@@ -160,7 +160,7 @@ class RunConfig:
     env: str = "Lift"
     """'Lift' (robosuite Panda Lift) or a registered Gymnasium continuous-action id, e.g. Pendulum-v1."""
     method: str = "td3"
-    """td3 (no bonus), eecl (the paper: bonus of s' added once) or eecl-authors-code (the public code: bonus of s from two modules)."""
+    """A registered method (eecl_lite/methods): td3 (no bonus), eecl (the paper: bonus of s' added once), eecl-authors-code (the public code: bonus of s from two modules), decay-only (EECL's schedule, no novelty test) or rnd (random network distillation)."""
     seed: int = 0
     """Seed of networks, noise, replay sampling and environment resets (evaluation uses seed+100)."""
     total_steps: int = 100_000
@@ -202,10 +202,11 @@ class RunConfig:
     td3: TD3Config = field(default_factory=TD3Config)
     """TD3 hyperparameters."""
     eecl: EECLConfig = field(default_factory=EECLConfig)
-    """EECL hyperparameters (ignored by method td3)."""
+    """EECL hyperparameters (read by the methods that build EECL modules, and by decay-only: its r_max and gamma_e)."""
 
     def __post_init__(self) -> None:
-        _require(self, "method", self.method in METHODS, f"one of {', '.join(METHODS)}")
+        _require(self, "method", self.method in method_registry.names(), f"one of {', '.join(method_registry.names())}")
+        reads_standardize = "standardize" in method_registry.get(self.method).eecl_fields
         _require(self, "env", isinstance(self.env, str) and self.env != "", "a non-empty environment name")
         _require(self, "observation_set", self.observation_set in OBSERVATION_SETS, f"one of {', '.join(OBSERVATION_SETS)}")
         _require(self, "env_backend", self.env_backend in ENV_BACKENDS, f"one of {', '.join(ENV_BACKENDS)}")
@@ -228,14 +229,14 @@ class RunConfig:
         _require(self, "mechanism_at", not off, f"steps the run evaluates at, within its budget (not {off})")
         if self.env != "Lift":  # the fixed standardisation is Lift's (eecl_lite/standardization.json)
             _require(self, "probe_thresholds_std", not self.probe_thresholds_std, "empty for environments other than Lift")
-            if self.method != "td3" and self.eecl.standardize:
+            if reads_standardize and self.eecl.standardize:
                 raise ConfigError(f"standardize: standardised states exist for Lift only, not {self.env}")
             _require(self, "setting", self.setting == "benchmark", "benchmark for environments other than Lift (the authors' setting is Lift's)")
         if self.setting == "authors":  # robosuite 1.4.0 knows other controllers and one observation set, and has no fast backend
             _require(self, "controller", self.controller in AUTHORS_CONTROLLERS, f"a robosuite 1.4.0 controller in the authors' setting ({', '.join(AUTHORS_CONTROLLERS)})")
             _require(self, "observation_set", self.observation_set == "robosuite-1.4.0", "robosuite-1.4.0 in the authors' setting (robosuite 1.4.0 builds no other)")
             _require(self, "env_backend", self.env_backend == "robosuite", "robosuite in the authors' setting (the fast backend is robosuite 1.5.2's)")
-            if self.eecl.standardize and self.method != "td3":
+            if self.eecl.standardize and reads_standardize:
                 raise ConfigError("standardize: the fixed standardisation was measured in the benchmark setting, not the authors'")
             _require(self, "probe_thresholds_std", not self.probe_thresholds_std, "empty in the authors' setting (its standardisation is the benchmark setting's)")
 
@@ -395,19 +396,17 @@ ADDED_FIELDS: dict[str, Any] = {
 def canonical_identity(flat: dict[str, Any]) -> dict[str, Any]:
     """The canonical form of a run's identity, from its fields by name (``RunConfig.flat``).
 
-    Fields that do not apply are dropped (bonus knobs for ``td3``, and ``decay-only`` reads only
-    r_max and gamma_e; Lift settings for other envs); schema-1 fields keep schema 1's nesting,
-    later fields at their neutral value are omitted, and the others go under ``"added"``.
+    Fields that do not apply are dropped (the bonus knobs a method does not read: its entry's
+    ``eecl_fields``; Lift settings for other envs); schema-1 fields keep schema 1's nesting, later
+    fields at their neutral value are omitted, and the others go under ``"added"``, with the
+    method's own fixed options (``Method.identity``).
     """
     flat = {k: list(v) if isinstance(v, tuple) else v for k, v in flat.items() if k not in NOT_IDENTITY}
     unknown = set(flat) - {n for names in _SCHEMA1_GROUPS.values() for n in names} - set(ADDED_FIELDS)
     if unknown:
         raise ConfigError(f"identity: field(s) {', '.join(sorted(unknown))} need an identity rule (ADDED_FIELDS or NOT_IDENTITY)")
-    drop: set[str] = set()
-    if flat["method"] == "td3":
-        drop |= _BONUS_FIELDS
-    elif flat["method"] == "decay-only":
-        drop |= _BONUS_FIELDS - {"max_exploration_reward", "reward_decay"}
+    entry = method_registry.get(flat["method"])
+    drop: set[str] = set(_BONUS_FIELDS - entry.eecl_fields)
     if flat["env"] != "Lift":
         drop |= set(_LIFT_ONLY)
     ident: dict[str, Any] = {}
@@ -419,9 +418,17 @@ def canonical_identity(flat: dict[str, Any]) -> dict[str, Any]:
             ident[group] = values
     neutral = {n: list(v) if isinstance(v, tuple) else v for n, v in ADDED_FIELDS.items()}
     added = {n: flat[n] for n in neutral if n in flat and n not in drop and flat[n] != neutral[n]}
+    added.update(_jsonable(entry.identity()))
     if added:
         ident["added"] = added
     return ident
+
+
+def _jsonable(value: Any) -> Any:
+    """Tuples as lists, as ``json`` writes them, so an id is the same from a config or its file."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    return [_jsonable(v) for v in value] if isinstance(value, (tuple, list)) else value
 
 
 # -- validation ------------------------------------------------------------------------------

@@ -47,6 +47,49 @@ def exact_distances(stored: np.ndarray, state: np.ndarray) -> np.ndarray:
     return np.linalg.norm(diff, axis=1)
 
 
+class _OneThreadProduct:
+    """``np.dot(a, b, out=out)`` on the calling thread alone, whatever the user's BLAS threads.
+
+    OpenBLAS spreads a matrix-vector product of the filter's size over its threads, and handing
+    60,000 multiply-adds to another core costs more than it saves: on a busy machine, several
+    times the product itself. A library cannot limit its user's threads for a whole process, as
+    the CLI does, so this sets numpy's OpenBLAS to one thread for the one product and puts back
+    the count it found, through the two C functions threadpoolctl finds (about a microsecond).
+    With any other BLAS, or if they cannot be found, it is the plain product.
+    """
+
+    def __init__(self) -> None:
+        self._get: Any = None
+        self._set: Any = None
+
+    def __call__(self, a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+        if self._get is None:
+            self._find()
+        n = self._get() if self._get else 1
+        if n <= 1:
+            np.dot(a, b, out=out)
+            return
+        self._set(1)
+        try:
+            np.dot(a, b, out=out)
+        finally:
+            self._set(n)
+
+    def _find(self) -> None:
+        self._get = False  # looked for once; False: not found
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            libs = [c for c in ThreadpoolController().select(internal_api="openblas").lib_controllers if "numpy" in str(c.filepath)]
+            if len(libs) == 1:
+                self._get, self._set = libs[0]._get_symbol("openblas_get_num_threads"), libs[0]._get_symbol("openblas_set_num_threads")
+        except Exception:  # threadpoolctl's internals moved: fall back to the plain product
+            self._get = False
+
+
+_one_thread_dot = _OneThreadProduct()
+
+
 class NoveltyIndex:
     """A FIFO ring of states that answers "is any stored state closer than r?" exactly.
 
@@ -124,7 +167,7 @@ class NoveltyIndex:
                 candidates = np.arange(n)
             else:
                 gap = self._buf[:n]
-                np.dot(self._x[:n], state, out=gap)
+                _one_thread_dot(self._x[:n], state, gap)
                 np.subtract(self._half_sq[:n], gap, out=gap)
                 if gap.min() >= bound:  # the usual answer for a novel state: nothing within reach
                     return False
@@ -235,6 +278,9 @@ class EECL:
         self._index.add(s)
         self.n_novel += 1
         return r_e
+
+    def update(self, states: np.ndarray) -> None:
+        """EECL learns nothing: its memory changes only as it scores (``bonus``)."""
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue exactly where this memory stands."""

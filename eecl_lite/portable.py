@@ -40,11 +40,12 @@ import torch
 
 from eecl_lite import checkpoints
 from eecl_lite import run_folder as rf
-from eecl_lite.bonus import SCORES_STATE_BEFORE_STEP
+from eecl_lite import method as method_registry
 from eecl_lite.config import RunConfig
 from eecl_lite.envs import episode_seed
 from eecl_lite.replay_buffer import Batch, ReplayBuffer
 from eecl_lite.td3 import TD3
+from eecl_lite.transition import Transition
 
 __all__ = ["RECORD", "VERSION", "RebuildMismatch", "exists", "pack", "write", "read", "check_here", "rebuild", "digest",
            "torch_fingerprint", "pack_store"]  # fmt: skip
@@ -147,6 +148,9 @@ def pack(state: Mapping[str, Any]) -> dict[str, Any]:
         raise ValueError(f"the checkpoint logs {len(lengths)} episodes of {sum(lengths):,} steps for a run at episode "
                          f"{state['episode']}, step {t:,}: it is not at an episode end and cannot be packed")  # fmt: skip
     config = RunConfig.from_dict(state["meta"]["config"])
+    if not method_registry.get(config.method).rebuildable:
+        raise ValueError(f"method {config.method}'s bonus learns, so replaying actions cannot rebuild it: a run of it is not packed "
+                         "(finish it where it trains)")  # fmt: skip
     record = {k: v for k, v in state.items() if k not in _REBUILT}
     record["portable"] = {
         "version": VERSION, "actions": np.ascontiguousarray(buffer["action"][:t]), "lengths": lengths,
@@ -219,8 +223,7 @@ def rebuild(record: Mapping[str, Any], env: Any, buffer: ReplayBuffer, novelty: 
     """The full checkpoint ``record`` was packed from, by replaying its actions in ``env``.
 
     ``buffer``, ``novelty`` and ``probes`` must be fresh (as a run builds them); they are filled
-    as the training loop fills them (``train._Run.loop``): bonus modules score s before the step
-    for the methods in ``SCORES_STATE_BEFORE_STEP`` and s' after it otherwise, probes score s'.
+    by the training loop's own ``eecl_lite.transition.Transition``, so exactly as it filled them.
 
     :raises RebuildMismatch: an episode replayed differently from its log, or the rebuilt buffer,
         memories or networks' fingerprint differ from the packed ones.
@@ -229,25 +232,19 @@ def rebuild(record: Mapping[str, Any], env: Any, buffer: ReplayBuffer, novelty: 
     of a long run takes many minutes; the caller can say how far it is).
     """
     p = record["portable"]
-    actions, t, before = p["actions"], 0, config.method in SCORES_STATE_BEFORE_STEP
+    actions, t = p["actions"], 0
     if len(buffer) or any(m.n_novel for m in (*novelty, *probes.values())):
         raise ValueError("rebuild needs an empty buffer and fresh bonus and probe modules")
+    transition = Transition(env, buffer, novelty, probes, config)  # the training loop's own transition
     for episode, (length, logged) in enumerate(zip(p["lengths"], record["episodes"])):
         obs, _ = env.reset(seed=episode_seed(config.seed, episode))
         env_return, bonus_sum = 0.0, 0.0
         probes_before = {k: m.n_novel for k, m in probes.items()}
         for _ in range(length):
-            action = actions[t]
-            r_e = sum(m.bonus(obs) for m in novelty) if before else 0.0
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            if novelty and not before:
-                r_e = sum(m.bonus(next_obs) for m in novelty)
-            for probe in probes.values():
-                probe.bonus(next_obs)
-            buffer.add(obs, action, reward + r_e, next_obs, config.td3.stored_terminal(terminated, truncated))
-            env_return += reward
-            bonus_sum += r_e
-            obs, t = next_obs, t + 1
+            step = transition(obs, actions[t], t)
+            env_return += step.reward
+            bonus_sum += step.r_e
+            obs, t = step.next_obs, t + 1
         replayed = {"env_return": env_return, "bonus_sum": bonus_sum, "n_novel": novelty[0].n_novel if novelty else 0,
                     **{k: m.n_novel - probes_before[k] for k, m in probes.items()}}  # fmt: skip
         wrong = [f"{k} {logged[k]!r} logged, {v!r} replayed" for k, v in replayed.items() if k in logged and logged[k] != v]

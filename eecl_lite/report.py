@@ -22,6 +22,7 @@ import pandas as pd
 from scipy import stats
 from scipy.integrate import trapezoid
 
+from eecl_lite import method as method_registry
 from eecl_lite import seed_statistics
 from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable_effect, paired_min_detectable_effect, performance_profile,
                                       probability_of_improvement, seeds_needed)
@@ -450,7 +451,7 @@ def source(obj: object) -> None:
 
 
 #: How the book names the methods.
-LABELS = {"td3": "TD3", "eecl": "TD3+EECL (paper)", "eecl-authors-code": "TD3+EECL (authors' code)", "decay-only": "decay-only control"}
+LABELS = {m.name: m.label for m in method_registry.registered()}  # each method's own (eecl_lite/methods)
 
 #: One colour per kind of run on every page (``run_kind``): five of seaborn's colorblind palette;
 #: the authors' code is its grey, far from the paper's orange that it sits beside in chapter 4.
@@ -617,13 +618,13 @@ def run_label(config: Any) -> str:
     shown there, since the paper's 0.1 is on raw states); TD3 has no knobs."""
     from eecl_lite.config import EECLConfig
 
-    label = LABELS.get(config.method, config.method)
-    if config.method == "td3":
+    label, reads = LABELS[config.method], method_registry.get(config.method).eecl_fields
+    if not reads:  # a method without EECL knobs (TD3, RND) is its label
         return label
     paper, e = EECLConfig(), config.eecl
     parts = [f"ε = {knob_text(e.threshold)}"] if e.standardize else []
     parts += [f"{KNOB_SYMBOLS[k]} = {knob_text(getattr(e, k))}" for k in KNOB_SYMBOLS
-              if getattr(e, k) != getattr(paper, k) and not (k == "threshold" and e.standardize)]  # fmt: skip
+              if k in reads and getattr(e, k) != getattr(paper, k) and not (k == "threshold" and e.standardize)]  # fmt: skip
     return ", ".join([label + (" on standardised states" if e.standardize else ""), *parts])
 
 

@@ -217,7 +217,7 @@ def load_results(configs: Iterable[RunConfig], store: str | os.PathLike[str]) ->
         meta = json.loads((folder / rf.CONFIG).read_text())
         prov = meta["provenance"]
         rows.append({**config_columns(config), **{k: v for k, v in result.items() if k not in ("time_s", "log_sha256")},
-                     **{f"time_{k}_s": v for k, v in result["time_s"].items()},
+                     **{f"time_{'bonus' if k == 'eecl' else k}_s": v for k, v in result["time_s"].items()},  # "eecl": the bonus timer's old name
                      "algorithm_version": meta.get("algorithm_version", 1), "logs": verify(config, store),
                      "git_commit": prov["git_commit"], "machine": prov["machine"], "cpu_type": rf.recorded_cpu_type(prov)})  # fmt: skip
     return pd.DataFrame(rows)

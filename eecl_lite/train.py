@@ -35,11 +35,12 @@ from threadpoolctl import threadpool_limits
 
 from eecl_lite import checkpoints, mechanism, portable
 from eecl_lite import run_folder as rf
-from eecl_lite.bonus import AUTHORS_SECOND_MODULE, SCORES_STATE_BEFORE_STEP, bonus_modules, probe_modules
+from eecl_lite.bonus import AUTHORS_SECOND_MODULE, bonus_modules, probe_modules
 from eecl_lite.config import ConfigError, RunConfig
 from eecl_lite.envs import episode_seed, run_env
 from eecl_lite.replay_buffer import ReplayBuffer
 from eecl_lite.td3 import TD3
+from eecl_lite.transition import Diverged, Step, Transition
 from eecl_lite.video import save_policy
 
 __all__ = [
@@ -54,11 +55,8 @@ EPISODE_COLUMNS = [
     "episode", "step", "length", "env_return", "bonus_sum", "novel_states", "n_novel", "success",
     "critic_loss", "actor_loss",
 ]  # fmt: skip
-TIMERS = ("env", "act", "sample", "update", "eecl", "eval")
-
-
-class Diverged(RuntimeError):
-    """A loss, action, observation or parameter became NaN or infinite."""
+#: Where a run's time goes (``result.json``'s ``time_s``); "bonus" is scoring, probing and learning bonuses.
+TIMERS = ("env", "act", "sample", "update", "bonus", "eval")
 
 
 class NoCheckpoint(RuntimeError):
@@ -227,85 +225,89 @@ class _Run:
         self.buffer = ReplayBuffer(state_dim, action_dim, min(self.config.td3.buffer_size, self.config.total_steps))
         self.novelty = bonus_modules(self.config, state_dim)
         self.probes = probe_modules(self.config, state_dim)
+        self.transition = Transition(self.env, self.buffer, self.novelty, self.probes, self.config)
 
     # -- the loop: Algorithm 1 -------------------------------------------------------------
+    def step(self, obs: np.ndarray, lap: _Laps) -> tuple[Step, dict[str, float] | None]:
+        """Algorithm 1's lines 3-8 at step t, from state ``obs``: act, take the transition, learn.
+        Returns the transition and the update's losses (None when nothing, or only the critics, learned)."""
+        td3 = self.config.td3
+        if self.t < td3.start_steps:  # line 3: a random action in the warm-up,
+            action = self._warmup_action()
+        else:  # then the policy's, with exploration noise (eq-explore)
+            action = self.agent.explore(obs, self.rng)
+            _check_finite(action, "action", self.t)
+        lap("act")
+        step = self.transition(obs, action, self.t, lap)  # line 4: step; store (s, a, r + r_e, s', done)
+        if self.config.state_sample_every and self.t % self.config.state_sample_every == 0:
+            self.states.append(obs.astype(np.float16))  # a log of visited states; changes nothing
+        self.t += 1
+        out = None
+        if td3.learns_at(self.t):
+            batch = self.buffer.sample(td3.batch_size, self.rng)  # line 5
+            lap("sample")
+            out = self.agent.update(batch)  # lines 6-8: the target, both critics, every d-th the actor and targets
+            if out is not None:
+                _check_finite(np.array([out["critic_loss"], out["actor_loss"]]), "loss", self.t)
+            lap("update")
+            self.transition.learn(batch)  # a bonus that learns (RND) learns from the same batch
+            lap("bonus")
+        return step, out
+
+    def run_episode(self, lap: _Laps, bar: Any) -> dict[str, Any] | None:
+        """One training episode from its seeded reset, evaluating on schedule: its log row, or
+        None when the budget ended mid-episode (a partial episode is not logged)."""
+        cfg = self.config
+        obs, _ = self.env.reset(seed=episode_seed(cfg.seed, self.episode))
+        env_return, bonus_sum, length, success, done = 0.0, 0.0, 0, False, False
+        n_novel_before = self.transition.n_novel()
+        probes_before = {k: p.n_novel for k, p in self.probes.items()}
+        losses: list[dict[str, float]] = []
+        while not done and self.t < cfg.total_steps:
+            lap.start()
+            step, out = self.step(obs, lap)
+            if out is not None:
+                losses.append(out)
+            env_return += step.reward
+            bonus_sum += step.r_e
+            length += 1
+            success = success or bool(step.info.get("is_success", False))
+            done = step.terminated or step.truncated
+            obs = step.next_obs
+            if cfg.evaluates_at(self.t):
+                self._evaluate()
+            if bar is not None:
+                bar.update(1)
+        if not done:
+            return None
+        row = {
+            "episode": self.episode, "step": self.t, "length": length, "env_return": env_return,
+            "bonus_sum": bonus_sum, "novel_states": self.transition.n_novel() - n_novel_before, "n_novel": self.transition.n_novel(),
+            "success": int(success),
+            "critic_loss": float(np.mean([x["critic_loss"] for x in losses])) if losses else math.nan,
+            "actor_loss": float(np.mean([x["actor_loss"] for x in losses])) if losses else math.nan,
+        }  # fmt: skip
+        row.update({k: p.n_novel - probes_before[k] for k, p in self.probes.items()})
+        return row
+
     def loop(self, progress: bool, stop_at: int | None, pause_file: Path) -> None:
-        cfg, agent, env, T = self.config, self.agent, self.env, self.timers
-        clock = time.perf_counter
+        """Episodes until the budget, with a checkpoint at an episode end every ``checkpoint_every``
+        steps; stops early, checkpointed, at ``stop_at``, on a signal or when ``pause_file`` exists."""
+        cfg, clock = self.config, time.perf_counter
+        lap = _Laps(self.timers, clock)
         start = clock() - self.wall
         sitting = (clock(), self.t)
         bar = _progress_bar(cfg, self.t, progress)
-        sample_every = cfg.state_sample_every
-        scores_s = cfg.method in SCORES_STATE_BEFORE_STEP
         if self.t == 0:
             self._evaluate()
         while self.t < cfg.total_steps:
-            # -- one episode ------------------------------------------------------------
-            obs, _ = env.reset(seed=episode_seed(cfg.seed, self.episode))
-            env_return, bonus_sum, length, success = 0.0, 0.0, 0, False
-            n_novel_before = self._n_novel()
-            probes_before = {k: p.n_novel for k, p in self.probes.items()}
-            losses: list[dict[str, float]] = []
-            done = False
-            while not done and self.t < cfg.total_steps:
-                t0 = clock()
-                if self.t < cfg.td3.start_steps:  # purely exploratory warm-up
-                    action = self._warmup_action()
-                else:
-                    action = agent.explore(obs, self.rng)
-                    _check_finite(action, "action", self.t)
-                t1 = clock()
-                r_e = self._bonus(obs) if scores_s else 0.0  # bonus of s
-                t2 = clock()
-                next_obs, reward, terminated, truncated, info = env.step(action)
-                t3 = clock()
-                _check_finite(next_obs, "observation", self.t + 1)
-                if self.novelty and not scores_s:
-                    r_e = self._bonus(next_obs)  # bonus of s' (decay-only: of step t)
-                for probe in self.probes.values():
-                    probe.bonus(next_obs)
-                t4 = clock()
-                if sample_every and self.t % sample_every == 0:
-                    self.states.append(obs.astype(np.float16))
-                # A time limit is a truncation: the target still bootstraps from s' (unless terminal_at_horizon).
-                self.buffer.add(obs, action, reward + r_e, next_obs, cfg.td3.stored_terminal(terminated, truncated))
-                self.t += 1
-                if cfg.td3.learns_at(self.t):
-                    batch = self.buffer.sample(cfg.td3.batch_size, self.rng)
-                    t5 = clock()
-                    out = agent.update(batch)
-                    if out is not None:
-                        _check_finite(np.array([out["critic_loss"], out["actor_loss"]]), "loss", self.t)
-                        losses.append(out)
-                    T["sample"] += t5 - t4
-                    T["update"] += clock() - t5
-                T["act"] += t1 - t0
-                T["eecl"] += (t2 - t1) + (t4 - t3)
-                T["env"] += t3 - t2
-                env_return += reward
-                bonus_sum += r_e
-                length += 1
-                success = success or bool(info.get("is_success", False))
-                done = terminated or truncated
-                obs = next_obs
-                if cfg.evaluates_at(self.t):
-                    self._evaluate()
-                if bar is not None:
-                    bar.update(1)
-            if not done:
-                break  # the budget ended mid-episode: that partial episode is not logged
-            row = {
-                "episode": self.episode, "step": self.t, "length": length, "env_return": env_return,
-                "bonus_sum": bonus_sum, "novel_states": self._n_novel() - n_novel_before, "n_novel": self._n_novel(),
-                "success": int(success),
-                "critic_loss": float(np.mean([x["critic_loss"] for x in losses])) if losses else math.nan,
-                "actor_loss": float(np.mean([x["actor_loss"] for x in losses])) if losses else math.nan,
-            }  # fmt: skip
-            row.update({k: p.n_novel - probes_before[k] for k, p in self.probes.items()})
+            row = self.run_episode(lap, bar)
+            if row is None:
+                break  # the budget ended mid-episode
             self.episodes.append(row)
             self.episode += 1
             if bar is not None:
-                bar.set_postfix(ret=f"{env_return:.1f}", refresh=False)
+                bar.set_postfix(ret=f"{row['env_return']:.1f}", refresh=False)
             self._status(sitting, clock())
             if self.t >= cfg.total_steps:
                 break
@@ -331,14 +333,6 @@ class _Run:
             return self.rng.uniform(agent.action_low, agent.action_high).astype(np.float32)
         centre, half = (agent.action_high + agent.action_low) / 2, (agent.action_high - agent.action_low) / 2
         return np.clip(centre + self.rng.normal(0.0, std, size=agent.action_dim) * half, agent.action_low, agent.action_high).astype(np.float32)
-
-    def _bonus(self, state: np.ndarray) -> float:
-        """Sum of the bonuses of all bonus modules for ``state`` (one module for the paper)."""
-        return sum(m.bonus(state) for m in self.novelty)
-
-    def _n_novel(self) -> int:
-        """Novel states found so far by the configured module (0 for plain TD3)."""
-        return self.novelty[0].n_novel if self.novelty else 0
 
     def _evaluate(self) -> None:
         t0 = time.perf_counter()
@@ -445,7 +439,7 @@ class _Run:
             raise ConfigError(f"torch_threads: run {self.run_dir.name} was started with {started} torch thread(s); "
                               f"resume it with --torch-threads {started}, not {torch.get_num_threads()}")  # fmt: skip
         self.t, self.episode, self.wall = state["t"], state["episode"], state["wall"]
-        self.timers.update(state["timers"])
+        self.timers.update({("bonus" if k == "eecl" else k): v for k, v in state["timers"].items()})  # "eecl": the bonus timer's old name
         self.evals, self.episodes = state["evals"], state["episodes"]
         self.eval_episodes, self.states = state.get("eval_episodes", []), state.get("states", [])
         self.q_probe, self.dead_units = state.get("q_probe", []), state.get("dead_units", [])
@@ -477,7 +471,7 @@ class _Run:
             "run_id": self.config.run_id(), "steps": self.t, "episodes": self.episode,
             "final_return_mean": last["return_mean"], "final_success_rate": last["success_rate"],
             "wall_s": wall, "steps_per_s": self.t / wall if wall > 0 else math.nan,
-            "time_s": self.timers, "n_novel": self._n_novel(), "log_sha256": rf.log_hashes(self.run_dir),
+            "time_s": self.timers, "n_novel": self.transition.n_novel(), "log_sha256": rf.log_hashes(self.run_dir),
             "algorithm_version": self.meta.get("algorithm_version", 1), "sittings": self.sittings,
         })  # fmt: skip
         checkpoints.discard(self.ckpt_dir)
@@ -485,6 +479,21 @@ class _Run:
 
 
 # -- helpers ---------------------------------------------------------------------------
+class _Laps:
+    """Adds the time since the last lap to a named timer: ``lap.start()``, then ``lap("env")``..."""
+
+    def __init__(self, timers: dict[str, float], clock: Any) -> None:
+        self.timers, self.clock, self.last = timers, clock, clock()
+
+    def start(self) -> None:
+        self.last = self.clock()
+
+    def __call__(self, part: str) -> None:
+        now = self.clock()
+        self.timers[part] += now - self.last
+        self.last = now
+
+
 def _guard_orphan_logs(config: RunConfig, run_dir: Path, ckpt_dir: Path, restart: bool) -> None:
     """Logs without a checkpoint (another machine's run, a cleared cache) are not overwritten
     silently (``run_folder.orphan_step`` says when nothing would be lost)."""

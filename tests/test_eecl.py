@@ -204,11 +204,14 @@ def test_grid_state_survives_a_state_dict_round_trip_and_low_dimensions():
     assert [a.bonus(s) for s in stream[5000:]] == [b.bonus(s) for s in stream[5000:]]
 
 
-def test_every_method_has_a_registered_bonus_builder():
-    from eecl_lite.bonus import BONUS_METHODS
-    from eecl_lite.config import METHODS
+def test_every_method_builds_its_modules_through_the_registry():
+    from eecl_lite import method
+    from eecl_lite.bonus import bonus_modules
+    from eecl_lite.config import RunConfig
 
-    assert set(BONUS_METHODS) == set(METHODS)
+    assert set(method.names()) >= {"td3", "eecl", "eecl-authors-code", "decay-only", "rnd"}
+    for name in method.names():
+        assert isinstance(bonus_modules(RunConfig(method=name), 3), list)
 
 
 @pytest.mark.parametrize("method", ["td3", "eecl", "eecl-authors-code", "decay-only"])
