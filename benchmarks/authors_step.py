@@ -40,7 +40,7 @@ PHASES = ("env", "act", "sample", "update", "eecl", "eval")
 
 def configs(steps: int) -> dict:
     from eecl_lite import RunConfig
-    from eecl_lite.config import AUTHORS_SETTING
+    from eecl_lite.tasks.lift_authors import FIELDS as AUTHORS_SETTING
 
     common = dict(env="Lift", method="eecl", seed=0, total_steps=steps, eval_every=steps, eval_episodes=1, observation_set="robosuite-1.4.0")
     return {"study": RunConfig(**common, horizon=500),

@@ -1,6 +1,6 @@
 """eecl_lite: TD3 and the EECL novelty bonus, small and exact."""
 
-from eecl_lite import methods  # noqa: F401  (registers every method before any config is built)
+from eecl_lite import methods, tasks  # noqa: F401  (register every method and task before any config is built)
 from eecl_lite.config import ConfigError, EECLConfig, RunConfig, TD3Config
 from eecl_lite.eecl import EECL
 from eecl_lite.methods.rnd import RND

@@ -31,10 +31,12 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from eecl_lite.config import AUTHORS_CONTROLLERS, ConfigError
+from eecl_lite.config import ConfigError
 
 __all__ = ["ROBOSUITE_VERSION", "AuthorsLiftEnv", "make_authors_lift", "authors_python", "PARTS", "seeded_global_numpy"]
 
+#: The controllers robosuite 1.4.0's ``load_controller_config`` knows (the authors used JOINT_VELOCITY).
+CONTROLLERS = ("JOINT_VELOCITY", "JOINT_POSITION", "JOINT_TORQUE", "OSC_POSE", "OSC_POSITION", "IK_POSE")
 #: The robosuite the authors' requirements.txt pins.
 ROBOSUITE_VERSION = "1.4.0"
 #: The observation parts, in the order of robosuite 1.4.0's object-state then robot0_proprio-state.
@@ -134,8 +136,8 @@ def make_authors_lift(*, horizon: int = 300, reward_shaping: bool = True, contro
     :param seed: seeds what robosuite draws while building the env (the first model's cube).
     :raises ConfigError: another robosuite is installed, or ``controller`` is not one of 1.4.0's.
     """
-    if controller not in AUTHORS_CONTROLLERS:
-        raise ConfigError(f"controller: robosuite {ROBOSUITE_VERSION} has no controller {controller!r}; choose one of {', '.join(AUTHORS_CONTROLLERS)}")
+    if controller not in CONTROLLERS:
+        raise ConfigError(f"controller: robosuite {ROBOSUITE_VERSION} has no controller {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     suite = _import_robosuite_140()
     with seeded_global_numpy(seed):
         raw = suite.make(

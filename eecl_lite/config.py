@@ -19,9 +19,10 @@ from functools import cache
 from typing import Any
 
 from eecl_lite import method as method_registry
+from eecl_lite import task as task_registry
 
 __all__ = ["ConfigError", "TD3Config", "EECLConfig", "RunConfig", "field_docs", "OBSERVATION_SETS", "IDENTITY_SCHEMA", "NOT_IDENTITY", "check_env_id", "ENV_BACKENDS", "ARITHMETICS",
-           "SETTINGS", "AUTHORS_CONTROLLERS", "AUTHORS_TD3", "AUTHORS_SETTING"]
+           "AUTHORS_TD3"]
 
 #: Lift observation sets: robosuite 1.5.2's default (60-D) and the one robosuite 1.4.0 produced
 #: for the authors' code (42-D: no joint_acc, joint_pos or eef_quat_site); see ``eecl_lite.envs``.
@@ -35,15 +36,6 @@ ENV_BACKENDS = ("fast", "robosuite")
 #: subnormal numbers flushed to zero, which late in a long run saves the time Adam spends on the
 #: moments of dead units (benchmarks/late_training.py). Acting and evaluation stay exact float32.
 ARITHMETICS = ("exact", "bf16-autocast", "flush-subnormals")
-#: Which robosuite builds Lift: "benchmark" (robosuite 1.5.2 in this venv, hard_reset=False: the
-#: study's) or "authors" (robosuite 1.4.0, as the authors' code ran it, in its own venv made by
-#: ``make setup-authors``, with robosuite's default hard reset; ``eecl_lite.authors_lift``).
-SETTINGS = ("benchmark", "authors")
-#: The controllers robosuite 1.4.0's ``load_controller_config`` knows (the authors used JOINT_VELOCITY).
-AUTHORS_CONTROLLERS = ("JOINT_VELOCITY", "JOINT_POSITION", "JOINT_TORQUE", "OSC_POSE", "OSC_POSITION", "IK_POSE")
-#: The authors' environment as their main.py builds it (the fields a run in that setting sets).
-AUTHORS_SETTING: dict[str, Any] = {"setting": "authors", "controller": "JOINT_VELOCITY", "horizon": 300, "reward_shaping": True,
-                                   "control_freq": 20, "observation_set": "robosuite-1.4.0", "env_backend": "robosuite"}  # fmt: skip
 
 
 class ConfigError(ValueError):
@@ -210,7 +202,7 @@ class RunConfig:
         _require(self, "env", isinstance(self.env, str) and self.env != "", "a non-empty environment name")
         _require(self, "observation_set", self.observation_set in OBSERVATION_SETS, f"one of {', '.join(OBSERVATION_SETS)}")
         _require(self, "env_backend", self.env_backend in ENV_BACKENDS, f"one of {', '.join(ENV_BACKENDS)}")
-        _require(self, "setting", self.setting in SETTINGS, f"one of {', '.join(SETTINGS)}")
+        _require(self, "setting", self.setting in task_registry.settings(), f"one of {', '.join(task_registry.settings())}")
         _require(self, "mechanism_at", isinstance(self.mechanism_at, (tuple, list)) and all(_is_int(v) and v >= 0 for v in self.mechanism_at),
                  "a sequence of steps >= 0")  # fmt: skip
         object.__setattr__(self, "mechanism_at", tuple(sorted(set(self.mechanism_at))))
@@ -227,18 +219,24 @@ class RunConfig:
         check_env_id(self.env)
         off = [s for s in self.mechanism_at if s > self.total_steps or not (self.evaluates_at(s) or s == self.total_steps)]
         _require(self, "mechanism_at", not off, f"steps the run evaluates at, within its budget (not {off})")
-        if self.env != "Lift":  # the fixed standardisation is Lift's (eecl_lite/standardization.json)
-            _require(self, "probe_thresholds_std", not self.probe_thresholds_std, "empty for environments other than Lift")
+        task = self.task()  # what the task allows, it says (eecl_lite/tasks)
+        if task.robosuite_fields:
+            if task.controllers is not None:
+                _require(self, "controller", self.controller in task.controllers, f"one of {', '.join(task.controllers)} in {task.label}")
+            _require(self, "observation_set", self.observation_set in task.observation_sets, f"one of {', '.join(task.observation_sets)} in {task.label}")
+            _require(self, "env_backend", self.env_backend in task.backends, f"one of {', '.join(task.backends)} in {task.label}")
+        if not task.standardized:  # the fixed standardisation (eecl_lite/standardization.json) was measured elsewhere
+            _require(self, "probe_thresholds_std", not self.probe_thresholds_std, f"empty for {task.label} (the fixed standardisation was not measured on it)")
             if reads_standardize and self.eecl.standardize:
-                raise ConfigError(f"standardize: standardised states exist for Lift only, not {self.env}")
-            _require(self, "setting", self.setting == "benchmark", "benchmark for environments other than Lift (the authors' setting is Lift's)")
-        if self.setting == "authors":  # robosuite 1.4.0 knows other controllers and one observation set, and has no fast backend
-            _require(self, "controller", self.controller in AUTHORS_CONTROLLERS, f"a robosuite 1.4.0 controller in the authors' setting ({', '.join(AUTHORS_CONTROLLERS)})")
-            _require(self, "observation_set", self.observation_set == "robosuite-1.4.0", "robosuite-1.4.0 in the authors' setting (robosuite 1.4.0 builds no other)")
-            _require(self, "env_backend", self.env_backend == "robosuite", "robosuite in the authors' setting (the fast backend is robosuite 1.5.2's)")
-            if self.eecl.standardize and reads_standardize:
-                raise ConfigError("standardize: the fixed standardisation was measured in the benchmark setting, not the authors'")
-            _require(self, "probe_thresholds_std", not self.probe_thresholds_std, "empty in the authors' setting (its standardisation is the benchmark setting's)")
+                raise ConfigError(f"standardize: the fixed standardisation was not measured on {task.label}")
+
+    def task(self) -> task_registry.Task:
+        """The registered task this run trains in (``eecl_lite.task``), from its env and setting."""
+        found = task_registry.find(self.env, self.setting)
+        if found is None:
+            have = [t.setting for t in task_registry.registered() if t.env == self.env] or [t.setting for t in task_registry.registered() if t.env is None]
+            raise ConfigError(f"setting must be one {self.env} runs in ({', '.join(have)}), got {self.setting!r}")
+        return found
 
     def evaluates_at(self, step: int) -> bool:
         """Whether the schedule evaluates after ``step`` environment steps (step 0 always)."""
@@ -346,8 +344,8 @@ class RunConfig:
 
 
 def check_env_id(env_id: str) -> None:
-    """Raise ``ConfigError`` unless ``env_id`` is 'Lift' or a registered Gymnasium id."""
-    if env_id == "Lift":
+    """Raise ``ConfigError`` unless a registered task names ``env_id`` (e.g. 'Lift') or it is a registered Gymnasium id."""
+    if any(t.env == env_id for t in task_registry.registered()):
         return
     import gymnasium as gym
 
@@ -361,7 +359,9 @@ def check_env_id(env_id: str) -> None:
 #: or adding one leaves every id as it was.
 IDENTITY_SCHEMA = 1
 #: Fields that cannot change a run's numbers: never part of its identity.
-NOT_IDENTITY = frozenset({"checkpoint_every", "env_backend", "mechanism_at"})  # env_backend: proven bit-identical (tests/test_fast_lift.py); mechanism_at only logs
+NOT_IDENTITY = frozenset({"checkpoint_every", "mechanism_at"})  # mechanism_at only logs
+#: Leaves the identity where its task proves its backends identical (``Task.identical_backends``).
+_BACKEND = "env_backend"
 #: Schema 1's layout: the fields it hashed and the group each sat in.
 _SCHEMA1_GROUPS: dict[str, tuple[str, ...]] = {
     "": ("env", "method", "seed", "total_steps", "eval_every", "eval_episodes", "horizon", "reward_shaping", "control_freq", "controller"),
@@ -402,12 +402,16 @@ def canonical_identity(flat: dict[str, Any]) -> dict[str, Any]:
     method's own fixed options (``Method.identity``).
     """
     flat = {k: list(v) if isinstance(v, tuple) else v for k, v in flat.items() if k not in NOT_IDENTITY}
+    task = task_registry.find(flat["env"], flat.get("setting", "benchmark"))
+    if task is None:
+        raise ConfigError(f"identity: no task runs env {flat['env']!r} in setting {flat.get('setting')!r}")
+    backend = flat.pop(_BACKEND, None)
     unknown = set(flat) - {n for names in _SCHEMA1_GROUPS.values() for n in names} - set(ADDED_FIELDS)
     if unknown:
         raise ConfigError(f"identity: field(s) {', '.join(sorted(unknown))} need an identity rule (ADDED_FIELDS or NOT_IDENTITY)")
     entry = method_registry.get(flat["method"])
     drop: set[str] = set(_BONUS_FIELDS - entry.eecl_fields)
-    if flat["env"] != "Lift":
+    if not task.robosuite_fields:
         drop |= set(_LIFT_ONLY)
     ident: dict[str, Any] = {}
     for group, names in _SCHEMA1_GROUPS.items():
@@ -419,6 +423,8 @@ def canonical_identity(flat: dict[str, Any]) -> dict[str, Any]:
     neutral = {n: list(v) if isinstance(v, tuple) else v for n, v in ADDED_FIELDS.items()}
     added = {n: flat[n] for n in neutral if n in flat and n not in drop and flat[n] != neutral[n]}
     added.update(_jsonable(entry.identity()))
+    if backend is not None and backend not in task.identical_backends:  # a backend not proven identical names other runs
+        added[_BACKEND] = backend
     if added:
         ident["added"] = added
     return ident

@@ -26,7 +26,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from eecl_lite.config import ENV_BACKENDS, OBSERVATION_SETS, SETTINGS, ConfigError, RunConfig, check_env_id
+from eecl_lite import task as task_registry
+from eecl_lite.config import ENV_BACKENDS, OBSERVATION_SETS, ConfigError, RunConfig, check_env_id
 
 __all__ = ["make_env", "run_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout",
            "OBSERVATION_PARTS"]  # fmt: skip
@@ -178,8 +179,8 @@ def make_env(
         with hard resets, ``eecl_lite.authors_lift``; only under the interpreter of ``make setup-authors``).
     """
     check_env_id(env_id)
-    if setting not in SETTINGS:
-        raise ConfigError(f"setting: unknown {setting!r}; choose one of {', '.join(SETTINGS)}")
+    if setting not in task_registry.settings():
+        raise ConfigError(f"setting: unknown {setting!r}; choose one of {', '.join(task_registry.settings())}")
     if setting == "authors":
         if env_id != "Lift" or render_size is not None or observation_set != "robosuite-1.4.0" or env_backend != "robosuite":
             raise ConfigError("setting: the authors' setting is Lift with observation_set robosuite-1.4.0, env_backend robosuite and no renderer "
@@ -233,14 +234,9 @@ def make_env(
 
 def run_env(config: RunConfig, render_size: int | None = None) -> gym.Env:
     """The environment run ``config`` trains and evaluates in: every setting of its own, so a
-    replay of its policy (a video, a rebuilt checkpoint) steps the dynamics it was trained on."""
-    if config.env != "Lift":
-        if render_size is not None:
-            raise ConfigError(f"render_size: only Lift runs render frames, not {config.env}")
-        return make_env(config.env)
-    return make_env(config.env, horizon=config.horizon, reward_shaping=config.reward_shaping, control_freq=config.control_freq,
-                    controller=config.controller, render_size=render_size, seed=config.seed,
-                    observation_set=config.observation_set, env_backend=config.env_backend, setting=config.setting)  # fmt: skip
+    replay of its policy (a video, a rebuilt checkpoint) steps the dynamics it was trained on.
+    Its task builds it (``RunConfig.task``, ``eecl_lite/tasks``)."""
+    return config.task().make(config, render_size)
 
 
 def render_frame(env: gym.Env, camera: str = "frontview", size: int = 256) -> np.ndarray:

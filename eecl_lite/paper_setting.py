@@ -1,7 +1,7 @@
 """The paper's own setting: the runs its plan (``book/08_plan_paper_setting.md``) fixes, and its sweep.
 
 The authors trained on robosuite 1.4.0's Lift with the JOINT_VELOCITY controller and 300-step
-episodes (``config.AUTHORS_SETTING``; ``eecl_lite.authors_lift`` builds it). The plan's arms:
+episodes (``tasks.lift_authors.FIELDS``; ``eecl_lite.authors_lift`` builds it). The plan's arms:
 
 * ``primary``: TD3 and TD3+EECL (the paper's rule: the bonus of s' added once), the paper's TD3,
   seeds 0-4, ``PRIMARY_STEPS`` each;
@@ -35,7 +35,8 @@ import numpy as np
 
 import pandas as pd
 
-from eecl_lite.config import AUTHORS_SETTING, AUTHORS_TD3, RunConfig
+from eecl_lite.config import AUTHORS_TD3, RunConfig
+from eecl_lite.tasks.lift_authors import FIELDS as AUTHORS_SETTING
 from eecl_lite.seed_statistics import Comparison, compare, upper_bound, verdicts
 from eecl_lite.store import is_done, load_episodes, load_evals, progress
 

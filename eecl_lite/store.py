@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -55,11 +54,7 @@ def progress(config: RunConfig, store: str | os.PathLike[str]) -> int:
 def interpreter(config: RunConfig) -> str:
     """The Python that trains ``config``: this one, or robosuite 1.4.0's for the authors' setting
     (robosuite 1.4.0 and 1.5.2 cannot share a process)."""
-    if config.setting == "authors":
-        from eecl_lite.authors_lift import authors_python
-
-        return authors_python()
-    return sys.executable
+    return config.task().python()
 
 
 def ensure(

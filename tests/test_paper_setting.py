@@ -9,7 +9,8 @@ import torch
 
 from eecl_lite import RunConfig
 from eecl_lite.checkpoints import checkpoint_dir, load_latest
-from eecl_lite.config import AUTHORS_SETTING, AUTHORS_TD3, ConfigError, TD3Config
+from eecl_lite.config import AUTHORS_TD3, ConfigError, TD3Config
+from eecl_lite.tasks.lift_authors import FIELDS as AUTHORS_SETTING
 from eecl_lite.paper_setting import arm, late_window_steps, runs
 from eecl_lite.replay_buffer import Batch
 from eecl_lite.td3 import TD3
