@@ -24,12 +24,11 @@ Profiles:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import importlib.util
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -37,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from eecl_lite.config import EECLConfig, RunConfig, TD3Config
+from eecl_lite.config import EECLConfig, RunConfig
 from eecl_lite.seed_statistics import iqm, min_detectable_effect, seeds_needed
 from eecl_lite.store import load_evals, progress
 
@@ -63,45 +62,72 @@ def benchmark_script(name: str) -> ModuleType:
 
 @dataclass(frozen=True)
 class Profile:
-    """The budget shared by every run of a profile. Fields named like a ``RunConfig`` (or
-    ``TD3Config``) field set it in ``base_config``; ``seeds``, ``ablation_steps`` and
-    ``milestone`` shape the sweep."""
+    """A profile: its runs' base ``RunConfig`` (Lift and the paper's hyperparameters, with
+    ``overrides`` by field name), its kind, and how the sweep shapes its runs. The run fields live
+    in ``RunConfig`` alone; a profile reads them from its base (``profile.total_steps``)."""
 
     seeds: tuple[int, ...]
-    total_steps: int
-    eval_every: int
-    eval_episodes: int
-    horizon: int
-    start_steps: int = 1000
+    overrides: Mapping[str, Any]
+    kind: str = "plain"
+    """study: the pre-registered study's shape (its plan, gates and amendments decide its runs); plain: a fixed set of runs."""
     ablation_steps: int | None = None
     """Budget of the ablation runs (None: ``total_steps``); see ``ablation``."""
-    observation_set: str = "robosuite-1.5.2"
-    early_eval_every: int = 0
-    early_eval_until: int = 0
-    state_sample_every: int = 0
-    probe_thresholds: tuple[float, ...] = ()
-    probe_thresholds_std: tuple[float, ...] = ()
-    checkpoint_every: int = 5000
     milestone: int | None = None
     """The sweep brings every run to this step before any goes further."""
 
+    def __post_init__(self) -> None:
+        if self.kind not in PROFILE_KINDS:
+            raise ValueError(f"Profile kind must be one of {', '.join(PROFILE_KINDS)}, got {self.kind!r}")
+        try:
+            self.config  # a misspelt field would otherwise drop out silently
+        except TypeError as err:
+            raise TypeError(f"Profile overrides name a field RunConfig does not have: {err}") from None
+
+    @property
+    def config(self) -> RunConfig:
+        """The base every run of the profile starts from."""
+        return RunConfig(env="Lift").replace(**self.overrides)
+
+    @property
+    def is_study(self) -> bool:
+        return self.kind == "study"
+
+    def __getattr__(self, name: str) -> Any:  # a run field, read from the base config
+        if name.startswith("_"):
+            raise AttributeError(name)
+        flat = self.config.flat()
+        if name not in flat:
+            raise AttributeError(f"Profile has no field {name!r}, and RunConfig neither")
+        return flat[name]
+
+
+#: What kinds of profile there are (``Profile.kind``).
+PROFILE_KINDS = ("plain", "study")
+
 
 PROFILES: dict[str, Profile] = {
-    "smoke": Profile(seeds=(0, 1), total_steps=600, eval_every=300, eval_episodes=1, horizon=100, start_steps=200),
-    "quick": Profile(seeds=(0, 1, 2), total_steps=10_000, eval_every=2000, eval_episodes=3, horizon=200, ablation_steps=6000),
+    "smoke": Profile(seeds=(0, 1), overrides={"total_steps": 600, "eval_every": 300, "eval_episodes": 1, "horizon": 100, "start_steps": 200}),
+    "quick": Profile(seeds=(0, 1, 2), overrides={"total_steps": 10_000, "eval_every": 2000, "eval_episodes": 3, "horizon": 200}, ablation_steps=6000),
     "study": Profile(
-        seeds=(0, 1, 2, 3, 4), total_steps=200_000, eval_every=20_000, eval_episodes=10, horizon=500, ablation_steps=100_000,
-        observation_set="robosuite-1.4.0", early_eval_every=10_000, early_eval_until=100_000, state_sample_every=50,
-        probe_thresholds=(0.1,), probe_thresholds_std=(2.4,), checkpoint_every=10_000, milestone=200_000,
+        seeds=(0, 1, 2, 3, 4), kind="study", ablation_steps=100_000, milestone=200_000,
+        overrides={"total_steps": 200_000, "eval_every": 20_000, "eval_episodes": 10, "horizon": 500, "observation_set": "robosuite-1.4.0",
+                   "early_eval_every": 10_000, "early_eval_until": 100_000, "state_sample_every": 50, "probe_thresholds": (0.1,),
+                   "probe_thresholds_std": (2.4,), "checkpoint_every": 10_000},
     ),  # fmt: skip
     # The study's shape at smoke size: CI runs its sweep commands (status, pause, milestone) on it,
     # and seed 2 (beyond the pilot's) gives amendment 1's primary group a run to train.
     "study-smoke": Profile(
-        seeds=(0, 1, 2), total_steps=400, eval_every=200, eval_episodes=1, horizon=100, start_steps=100, ablation_steps=200,
-        observation_set="robosuite-1.4.0", early_eval_every=100, early_eval_until=200, state_sample_every=50,
-        probe_thresholds=(0.1,), probe_thresholds_std=(2.4,), checkpoint_every=100, milestone=200,
+        seeds=(0, 1, 2), kind="study", ablation_steps=200, milestone=200,
+        overrides={"total_steps": 400, "eval_every": 200, "eval_episodes": 1, "horizon": 100, "start_steps": 100,
+                   "observation_set": "robosuite-1.4.0", "early_eval_every": 100, "early_eval_until": 200, "state_sample_every": 50,
+                   "probe_thresholds": (0.1,), "probe_thresholds_std": (2.4,), "checkpoint_every": 100},
     ),  # fmt: skip
 }
+
+
+def is_study(profile: str) -> bool:
+    """Whether ``profile`` has the pre-registered study's shape (``Profile.kind``)."""
+    return _profile(profile).is_study
 
 #: Where each profile's runs live, relative to the repository.
 STORES: dict[str, Path] = {"smoke": ROOT / "data" / "smoke", "quick": ROOT / "data" / "runs", "study": ROOT / "data" / "runs",
@@ -134,19 +160,9 @@ def _profile(name: str) -> Profile:
     return PROFILES[name]
 
 
-#: The Profile fields that shape the sweep rather than a run.
-_SWEEP_FIELDS = {"seeds", "ablation_steps", "milestone"}
-
-
 def base_config(profile: str) -> RunConfig:
     """Panda Lift, dense reward, with the profile's budget and the paper's hyperparameters."""
-    p = _profile(profile)
-    # every Profile field a run config has (its own or its TD3 part's) passes through by name
-    names = {f.name for f in dataclasses.fields(RunConfig)} | {f.name for f in dataclasses.fields(TD3Config)}
-    fields = {f.name: getattr(p, f.name) for f in dataclasses.fields(p)}
-    if set(fields) - names != _SWEEP_FIELDS:  # a misspelt field would otherwise drop out silently
-        raise TypeError(f"Profile fields neither in RunConfig nor the sweep's: {sorted(set(fields) - names - _SWEEP_FIELDS)}")
-    return RunConfig(env="Lift").replace(**{k: v for k, v in fields.items() if k in names})
+    return _profile(profile).config
 
 
 def _seeds(profile: str, seeds: tuple[int, ...] | list[int] | None) -> tuple[int, ...]:
@@ -578,10 +594,29 @@ def _keep_milestone_policies(runs: list[RunConfig], store: str | os.PathLike[str
 def all_runs(profile: str) -> list[RunConfig]:
     """Every run of ``profile`` (what ``make sweep`` trains), without duplicates, headline
     comparison first (if a sweep is cut short, what it finished is the most useful part)."""
-    if profile.startswith("study"):
+    if is_study(profile):
         return list({c.run_id(): c for _, c in study_runs(profile)}.values())
     runs = comparison(profile) + variants(profile) + [c for k in GRIDS for c in ablation(k, profile)]
     return list({c.run_id(): c for c in runs}.values())
+
+
+# -- the exploratory comparison (not a test of the paper) ------------------------------------------
+#: RND and TD3 with twice the paper's exploration noise, beside TD3 and TD3+EECL, on the study's
+#: Lift: seeds 0-2 to this step. TD3's and TD3+EECL's curves are the first steps of the study's
+#: own runs (a run's first steps do not depend on its budget), so only the two new arms train.
+EXPLORATION_STEPS = 100_000
+#: TD3's other way to explore more: the exploration noise's std, twice the paper's 0.1.
+EXPLORATION_NOISE = 0.2
+
+
+def exploration_runs(profile: str = "study") -> list[RunConfig]:
+    """The new runs of the exploratory comparison: TD3+RND (its options fixed in
+    ``eecl_lite/methods/rnd.py``) and TD3 with exploration noise ``EXPLORATION_NOISE``, each on the
+    study's first three seeds, to ``EXPLORATION_STEPS`` (the profile's budget, if smaller)."""
+    p = _profile(profile)
+    base = p.config.replace(total_steps=min(EXPLORATION_STEPS, p.total_steps))
+    arms = [base.replace(method="rnd"), base.replace(method="td3", expl_noise=EXPLORATION_NOISE)]
+    return [arm.replace(seed=s) for arm in arms for s in p.seeds[:3]]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -598,6 +633,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--restart", action="store_true",
                         help="train from step 0 every unfinished run whose logs have no checkpoint here (a new machine, a cleared cache); "
                              "its old logs move to <run>/before-restart/. Without it the sweep names such runs and trains nothing")  # fmt: skip
+    parser.add_argument("--exploration", action="store_true", help="the exploratory comparison's runs instead (TD3+RND, TD3 with exploration noise 0.2; see exploration_runs)")
     parser.add_argument("--executor", choices=("local", "ray"), default="local", help="local processes (default) or Ray tasks")
     parser.add_argument("--address", default=None, help="Ray: the cluster to join (default: $RAY_ADDRESS, else a local Ray instance)")
     args = parser.parse_args(argv)
@@ -609,11 +645,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.pause:  # at once: it reads no logs
         return pause(store, args.checkpoint_dir)
     runs = all_runs(args.profile)
-    if args.profile.startswith("study"):  # the runs the plan defines now, given the gates the store decides
+    if args.exploration:
+        runs = exploration_runs(args.profile)
+    elif is_study(args.profile):  # the runs the plan defines now, given the gates the store decides
         runs = list({c.run_id(): c for _, c in current_study_runs(args.profile, store)}.values())
     milestone = args.milestone if args.milestone is not None else _profile(args.profile).milestone
     if args.status or args.list:
-        gate = learning_gate(args.profile, store) if args.profile.startswith("study") else None
+        gate = learning_gate(args.profile, store) if is_study(args.profile) and not args.exploration else None
         if gate is not None and gate.verdict == "failed" and args.milestone is None:
             milestone = _next_pilot_step(args.profile, store)  # the stride the sweep is training towards
         print_status(runs, store, args.checkpoint_dir, milestone)
@@ -627,7 +665,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     options = {"workers": args.workers, "checkpoint_root": args.checkpoint_dir, "retry_failed": args.retry_failed,
                "executor": args.executor, "address": args.address, "restart": args.restart}  # fmt: skip
-    if args.profile.startswith("study") and args.milestone is None:
+    if is_study(args.profile) and args.milestone is None and not args.exploration:
         return study_sweep(args.profile, store, **options)
     return sweep(runs, store, milestone=milestone, **options)
 

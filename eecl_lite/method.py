@@ -22,11 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:  # annotations only: the config module imports this one
-    from eecl_lite.bonus import Bonus
-    from eecl_lite.config import RunConfig
+from typing import Any
 
 __all__ = ["Method", "register", "get", "names", "registered"]
 
@@ -39,7 +35,7 @@ class Method:
     """One way of joining a bonus to TD3; see the module docstring for what each field means."""
 
     name: str
-    build: Callable[[RunConfig, int], list[Bonus]]
+    build: Callable[[Any, int], list[Any]]  # (the run's RunConfig, state_dim) -> its bonus modules (eecl_lite.bonus.Bonus)
     label: str
     symbol: str = ""
     scores: str = "s'"

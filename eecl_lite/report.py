@@ -494,9 +494,9 @@ def knob_runs(knob: str, profile: str, values: Sequence[float] | None = None, se
     ``store.ensure``). On a study profile, the plan's runs as the gates in ``store`` (the
     profile's own unless given) define them now; ``defined``: ``experiments.defined_runs``, if
     the caller has it already."""
-    from eecl_lite.experiments import STORES, ablation, comparison, study_ablation
+    from eecl_lite.experiments import STORES, ablation, comparison, is_study, study_ablation
 
-    if profile.startswith("study"):
+    if is_study(profile):
         eecl, td3 = study_ablation(knob, profile, store or STORES[profile], defined)
         return [c for c in eecl + td3 if (values is None or c.method == "td3" or getattr(c.eecl, knob) in values)
                 and (seeds is None or c.seed in seeds)]  # fmt: skip
@@ -513,21 +513,21 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     against TD3 by ``compare``, Holm-corrected on the page. ``store``: the profile's own unless
     given; ``defined``: as in ``knob_runs`` (decided here once otherwise)."""
     from eecl_lite.config import EECLConfig
-    from eecl_lite.experiments import STORES, budget, defined_runs
+    from eecl_lite.experiments import STORES, budget, defined_runs, is_study
     from eecl_lite import run_folder as rf
     from eecl_lite.store import load_episodes, load_eval_episodes, load_evals, run_dir
 
     store, steps = store or STORES[profile], budget(profile)
-    if profile.startswith("study") and defined is None:  # the gates, decided once for the runs and the tests
+    if is_study(profile) and defined is None:  # the gates, decided once for the runs and the tests
         defined = defined_runs(profile, store)
     configs = knob_runs(knob, profile, values, seeds, store, defined)
     eecl, td3 = [c for c in configs if c.method != "td3"], [c for c in configs if c.method == "td3"]
-    if profile.startswith("study"):  # the study's runs train for days: read what their logs hold
+    if is_study(profile):  # the study's runs train for days: read what their logs hold
         loaded = (_logged(load_evals, eecl, store), _logged(load_evals, td3, store), _logged(load_episodes, eecl, store))
     else:
         loaded = (load_evals(eecl, store), load_evals(td3, store), load_episodes(eecl, store))
     evals, td3_evals, episodes = (df[df["step"] <= steps] for df in loaded)
-    if profile.startswith("study"):  # a run still short of the budget has no score there yet
+    if is_study(profile):  # a run still short of the budget has no score there yet
         evals, td3_evals = (df[df.groupby("run_id")["step"].transform("max") == steps] for df in (evals, td3_evals))
         episodes = episodes[episodes["run_id"].isin(set(evals["run_id"]))]
     # the runs with a score that logged their evaluation episodes (older quick-profile runs did not): their held success
@@ -535,7 +535,7 @@ def knob_study(knob: str, profile: str, values: Sequence[float] | None = None, s
     held = load_eval_episodes(scored, store, partial=True) if scored else None
     runs, td3_runs = per_run(evals, [knob], held), per_run(td3_evals, [])
     paper_value = getattr(EECLConfig(), knob)
-    if profile.startswith("study"):
+    if is_study(profile):
         family = ablation_family(profile, store, defined)
         mine = (family["knob"] == knob) & (family["value"].isin(values) if values is not None else True)
         tests = family[mine].drop(columns="knob").reset_index(drop=True)

@@ -22,10 +22,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
-
-if TYPE_CHECKING:  # annotations only: the config module imports this one
-    from eecl_lite.config import RunConfig
+from typing import Any
 
 __all__ = ["Task", "register", "find", "registered", "settings"]
 
@@ -37,7 +34,7 @@ class Task:
     name: str
     env: str | None  # the run's ``env`` field: "Lift", or None for any registered Gymnasium id
     setting: str
-    make: Callable[[RunConfig, int | None], Any]
+    make: Callable[[Any, int | None], Any]  # (the run's RunConfig, render_size) -> its gymnasium.Env
     label: str
     observation_sets: tuple[str, ...] = ()
     controllers: tuple[str, ...] | None = None  # None: whatever the environment itself accepts

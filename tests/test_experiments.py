@@ -41,15 +41,14 @@ def test_decay_grid_halves_the_papers_half_life_as_stated():
     assert lives == pytest.approx([1 / 3, 1, 6], rel=1e-3)
 
 
-def test_a_profile_field_no_run_config_has_is_refused_by_name(monkeypatch):
-    """base_config passes Profile fields to RunConfig by name, so a misspelt one would otherwise
-    drop out of every run silently."""
-    import dataclasses
-
-    Misspelt = dataclasses.make_dataclass("Misspelt", [("eval_episode", int, dataclasses.field(default=3))], bases=(experiments.Profile,), frozen=True)
-    monkeypatch.setitem(experiments.PROFILES, "misspelt", Misspelt(**dataclasses.asdict(experiments.PROFILES["smoke"])))
+def test_a_profile_field_no_run_config_has_is_refused_by_name():
+    """A profile is a base RunConfig plus overrides by field name, so a misspelt one would
+    otherwise drop out of every run silently."""
     with pytest.raises(TypeError, match="eval_episode"):
-        experiments.base_config("misspelt")
+        experiments.Profile(seeds=(0,), overrides={"total_steps": 600, "eval_episode": 3})
+    with pytest.raises(ValueError, match="kind"):
+        experiments.Profile(seeds=(0,), overrides={}, kind="studdy")
+    assert experiments.PROFILES["study"].total_steps == experiments.base_config("study").total_steps  # read from the base, not copied
     assert experiments.base_config("smoke").td3.start_steps == experiments.PROFILES["smoke"].start_steps  # a TD3 field passes too
 
 

@@ -237,3 +237,14 @@ def test_rnd_is_labelled_by_its_registry_entry():
 
     assert LABELS["rnd"] == "TD3+RND" == run_label(RunConfig(method="rnd").replace(threshold=0.5))
     assert run_label(RunConfig(method="eecl").replace(threshold=0.5)) == "TD3+EECL (paper), ε = 0.5"
+
+
+def test_the_exploratory_comparisons_runs_are_pinned_before_they_train():
+    """TD3+RND and TD3 with exploration noise 0.2, seeds 0-2 to 100k on the study's Lift (issue 43):
+    their ids fix RND's options and the study's settings before the first of them starts."""
+    from eecl_lite.experiments import exploration_runs
+
+    runs = exploration_runs("study")
+    assert [c.run_id() for c in runs] == ["Lift-rnd-s0-45202ef76a", "Lift-rnd-s1-70ddc1d159", "Lift-rnd-s2-155a3bb082",
+                                          "Lift-td3-s0-2df95c794c", "Lift-td3-s1-67b5bb13f7", "Lift-td3-s2-aebf16c9cb"]  # fmt: skip
+    assert {c.total_steps for c in runs} == {100_000} and [c.td3.expl_noise for c in runs] == [0.1] * 3 + [0.2] * 3
