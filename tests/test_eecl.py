@@ -228,3 +228,22 @@ def test_a_runs_bonus_ceiling_is_what_its_modules_pay_when_every_state_is_novel(
     assert len(bonus_schedules(config)) == len(modules)
     assert paid <= ceiling and ceiling - paid < 1e-6 * max(ceiling, 1.0)
     assert bonus_ceiling(config.replace(standardize=True)) == ceiling  # the transform changes who is paid, not how much
+
+
+def test_the_novelty_test_leaves_the_users_blas_threads_as_it_found_them():
+    """From a plain script the filter's product runs on the calling thread (the CLI's speed) and
+    the user's BLAS thread count is put back after each one; the bonuses are the rule's either way."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas_threads():
+        return [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"]
+
+    stream = np.random.default_rng(3).uniform(-1, 1, size=(1500, 60))
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        mine = EECL(60, threshold=5.0)  # about half the states novel: both answers exercised
+        got = [mine.bonus(s) for s in stream]
+        assert blas_threads() == before
+    with threadpool_limits(limits=1, user_api="blas"):
+        single = EECL(60, threshold=5.0)
+        assert [single.bonus(s) for s in stream] == got
