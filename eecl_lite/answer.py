@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from eecl_lite import paper_setting
+from eecl_lite import run_folder as rf
 from eecl_lite.experiments import STORES, current_study_runs, headline_budget, primary_runs
 from eecl_lite.report import HELD_STEPS, held_success, novel_rate, primary_comparison, steps_to
 from eecl_lite.seed_statistics import compare, upper_bound, verdicts
@@ -135,9 +136,9 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
         f"steps to a return of {LEVEL:g} (censored at {budget:,})": lambda c: np.nan_to_num(steps_to(of(c), LEVEL), nan=budget),
         "return at 100k": lambda c: of(c).set_index("step")["return_mean"].get(100_000, np.nan),
     }  # fmt: skip
-    final = [Path(store) / c.run_id() / "final_eval.csv" for m in pairs for c in pairs[m]]
+    final = [Path(store) / c.run_id() / rf.FINAL_EVAL for m in pairs for c in pairs[m]]
     if all(f.exists() for f in final):
-        metrics["final policy on 100 fixed initial states"] = lambda c: pd.read_csv(Path(store) / c.run_id() / "final_eval.csv")["return"].mean()
+        metrics["final policy on 100 fixed initial states"] = lambda c: pd.read_csv(Path(store) / c.run_id() / rf.FINAL_EVAL)["return"].mean()
     rows = []
     for name, f in metrics.items():
         a, b = np.array([f(c) for c in pairs["td3"]], float), np.array([f(c) for c in pairs["eecl"]], float)

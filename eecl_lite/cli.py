@@ -131,7 +131,7 @@ def _train(config: RunConfig, args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, request_stop)
     folder = Path(args.out) / config.run_id()
     if args.retry_failed and (folder / rf.FAILED).exists():
-        (folder / rf.FAILED).replace(folder / "failed.previous.json")
+        (folder / rf.FAILED).replace(folder / rf.FAILED_BEFORE)
         checkpoints.discard(checkpoints.checkpoint_dir(args.out, config.run_id(), args.checkpoint_dir))
     try:
         run_dir = train(config, args.out, progress=args.progress, checkpoint_root=args.checkpoint_dir, stop_at=args.stop_at, restart=args.restart)

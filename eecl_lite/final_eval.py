@@ -42,7 +42,7 @@ __all__ = ["EPISODES", "FIXED_SEED", "CSV", "SUMMARY", "evaluate_final", "main"]
 EPISODES = 100
 #: The base seed of the 100 initial states, the same for every run (and unlike any run's seed + 100).
 FIXED_SEED = 1_000_003
-CSV, SUMMARY = "final_eval.csv", "final_eval.json"
+CSV, SUMMARY = rf.FINAL_EVAL, rf.FINAL_EVAL_SUMMARY
 
 
 class _Policy:

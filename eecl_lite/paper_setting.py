@@ -35,6 +35,7 @@ import numpy as np
 
 import pandas as pd
 
+from eecl_lite import run_folder as rf
 from eecl_lite.config import AUTHORS_TD3, RunConfig
 from eecl_lite.tasks.lift_authors import FIELDS as AUTHORS_SETTING
 from eecl_lite.seed_statistics import Comparison, compare, upper_bound, verdicts
@@ -238,7 +239,7 @@ def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) 
                 episodes = load_episodes([c], store, partial=True)
                 first = episodes[episodes["step"] <= reach]
                 row["novel_per_10k"] = float(first["novel_raw_0.1"].sum() / (reach / 10_000))
-        final_csv = Path(store) / c.run_id() / "final_eval.csv"
+        final_csv = Path(store) / c.run_id() / rf.FINAL_EVAL
         row["final_eval"] = float(pd.read_csv(final_csv)["return"].mean()) if final_csv.exists() else np.nan
         rows.append(row)
     columns = ["group", "arm", "seed", "run_id", "total_steps", "finished", "step", "at_5k", "late_window", "final", "steps_to",

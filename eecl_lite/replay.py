@@ -72,7 +72,7 @@ def replay(run_dir: str | Path, until: int, store: str | Path = STORE, mechanism
     record = {"of": run_dir.name, "until": until, "prefix_matches": matches,
               "note": "the committed run's prefix, reproduced row for row" if matches else
                       "its evaluations differ from the committed run's: a new sample of the seed (another CPU type or package version)"}  # fmt: skip
-    rf.write_json(folder / "replay.json", record)
+    rf.write_json(folder / rf.REPLAY, record)
     return record
 
 
@@ -88,7 +88,7 @@ def mechanism_logs(store: str | Path = STORE, runs: Sequence[str] = MECHANISM_RU
     for run in runs:
         config = replay_config(Path(source) / run, until)
         folder = Path(store) / config.run_id()
-        record = json.loads((folder / "replay.json").read_text()) if (folder / "replay.json").exists() else None
+        record = json.loads((folder / rf.REPLAY).read_text()) if (folder / rf.REPLAY).exists() else None
         logged = progress(config, store)
         if record is not None:
             prefix = "matches the committed run" if record["prefix_matches"] else "a new sample"
@@ -97,7 +97,7 @@ def mechanism_logs(store: str | Path = STORE, runs: Sequence[str] = MECHANISM_RU
         else:
             prefix = "not started"
         state.append({"method": config.method, "seed": config.seed, "of": run, "logged to": logged, "prefix": prefix})
-        for name, rows in (("q_probe.csv", q), ("dead_units.csv", dead)):
+        for name, rows in ((rf.Q_PROBE, q), (rf.DEAD_UNITS, dead)):
             if (folder / name).exists():
                 rows.append(pd.read_csv(folder / name).assign(method=config.method, seed=config.seed))
     return (pd.concat(q, ignore_index=True) if q else pd.DataFrame(), pd.concat(dead, ignore_index=True) if dead else pd.DataFrame(),

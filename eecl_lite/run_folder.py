@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 __all__ = [
-    "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "Q_PROBE", "DEAD_UNITS", "POLICY_PT", "STATUS", "LEGACY_CHECKPOINT", "RESULT", "RESUME", "FAILED", "LOCK", "LOG_FILES",
+    "ALGORITHM_VERSION", "PAUSE_FILE", "CONFIG", "EVALS", "EVAL_EPISODES", "EPISODES", "STATES", "Q_PROBE", "DEAD_UNITS", "POLICY_PT", "POLICY_NPZ", "FINAL_EVAL", "FINAL_EVAL_SUMMARY", "REPLAY", "STATUS", "LEGACY_CHECKPOINT", "RESULT", "RESUME", "FAILED", "FAILED_BEFORE", "LOCK", "LOG_FILES",
     "RunLocked", "EXIT_LOCKED", "EXIT_PAUSED", "EXIT_FAILED", "EXIT_IO", "EXIT_NO_MEMORY", "exclusive", "is_locked", "write_csv", "write_json", "atomic_write",
     "commit", "provenance", "package_versions", "cpu_type", "log_hashes", "last_step", "orphan_step", "BEFORE_RESTART", "set_aside",
 ]  # fmt: skip
@@ -42,10 +42,18 @@ ALGORITHM_VERSION = 2
 
 CONFIG, EVALS, EVAL_EPISODES, EPISODES = "config.json", "evals.csv", "eval_episodes.csv", "episodes.csv"
 STATES, RESULT, FAILED, LOCK = "states.npy", "result.json", "failed.json", ".lock"
+#: Where a failed run's failed.json goes when it is tried again (``--retry-failed``).
+FAILED_BEFORE = "failed.previous.json"
 #: A finished run's exact final actor (local, not committed; ``video.POLICY`` is the committed copy),
 #: the live status a training process keeps beside its checkpoints, and where versions before the
 #: checkpoint directory kept a run's checkpoint (``checkpoints.adopt_legacy`` moves it).
 POLICY_PT, STATUS, LEGACY_CHECKPOINT = "policy.pt", "status.json", "checkpoint.pt"
+#: The finished run's final actor small enough to commit (``eecl_lite.video``: videos without retraining).
+POLICY_NPZ = "policy.npz"
+#: The final policy on 100 fixed initial states, per episode and summed up (``eecl_lite.final_eval``).
+FINAL_EVAL, FINAL_EVAL_SUMMARY = "final_eval.csv", "final_eval.json"
+#: What a replay of a committed run's prefix found (``eecl_lite.replay``).
+REPLAY = "replay.json"
 #: The mechanism logs of runs with ``mechanism_at`` (``eecl_lite.mechanism``).
 Q_PROBE, DEAD_UNITS = "q_probe.csv", "dead_units.csv"
 #: An unfinished run's cost so far (step, wall seconds, phase timers, sittings), rewritten at each

@@ -82,7 +82,7 @@ def sweep(
     if retry_failed:
         for c in runs:
             if is_failed(c, store):  # trained again from step 0, its diverged logs kept aside
-                (run_dir(c, store) / rf.FAILED).replace(run_dir(c, store) / "failed.previous.json")
+                (run_dir(c, store) / rf.FAILED).replace(run_dir(c, store) / rf.FAILED_BEFORE)
                 checkpoints.discard(checkpoints.checkpoint_dir(store, c.run_id(), checkpoint_root))
                 if rf.last_step(run_dir(c, store)):
                     rf.set_aside(run_dir(c, store))

@@ -27,7 +27,7 @@ from eecl_lite.td3 import Actor
 
 __all__ = ["save_policy", "save_checkpoint_policy", "load_policy", "rollout_frames", "save_gif", "gif_bytes", "frame_strip", "strip_picks", "POLICY"]
 
-POLICY = "policy.npz"
+POLICY = rf.POLICY_NPZ
 
 
 def policy_file(step: int | None) -> str:

@@ -248,3 +248,15 @@ def test_the_exploratory_comparisons_runs_are_pinned_before_they_train():
     assert [c.run_id() for c in runs] == ["Lift-rnd-s0-45202ef76a", "Lift-rnd-s1-70ddc1d159", "Lift-rnd-s2-155a3bb082",
                                           "Lift-td3-s0-2df95c794c", "Lift-td3-s1-67b5bb13f7", "Lift-td3-s2-aebf16c9cb"]  # fmt: skip
     assert {c.total_steps for c in runs} == {100_000} and [c.td3.expl_noise for c in runs] == [0.1] * 3 + [0.2] * 3
+
+
+def test_every_run_file_name_is_typed_in_run_folder_alone():
+    """A run folder's files are named once (``eecl_lite.run_folder``): a second spelling elsewhere
+    is how a renamed file leaves a reader looking at the old name."""
+    from eecl_lite import run_folder as rf
+
+    names = {v for k, v in vars(rf).items() if k.isupper() and isinstance(v, str) and "." in v}
+    assert {"config.json", "policy.npz", "final_eval.csv", "replay.json", "failed.previous.json"} <= names
+    found = [f"{p.relative_to(PACKAGE)}:{node.lineno}: {node.value}" for p in PACKAGE.rglob("*.py") if p.name != "run_folder.py"
+             for node in ast.walk(ast.parse(p.read_text())) if isinstance(node, ast.Constant) and node.value in names]  # fmt: skip
+    assert found == []
