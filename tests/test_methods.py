@@ -2,12 +2,7 @@
 
 import ast
 import json
-import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -21,12 +16,10 @@ from gymnasium.utils.env_checker import check_env
 import eecl_lite
 from eecl_lite import RND, RunConfig, method, portable
 from eecl_lite.checkpoints import checkpoint_dir
-from eecl_lite.cli import config_to_argv
 from eecl_lite.methods import rnd as rnd_method
 from eecl_lite.train import train
 from eecl_lite.transition import Transition
 from eecl_lite.wrappers import NoveltyBonus
-from tests.conftest import checkpoint_files
 
 PACKAGE = Path(eecl_lite.__file__).parent
 #: Where the study's arms are chosen by name (its design and its pages): "TD3 against TD3+EECL" is
@@ -202,26 +195,6 @@ def test_an_rnd_run_stores_the_reward_plus_its_bonus_and_logs_it_apart(tmp_path)
     assert rnd["env_return"][0] == td3["env_return"][0]  # the warm-up acts alike
     assert (rnd["bonus_sum"] > 0).all() and (td3["bonus_sum"] == 0).all()
     assert (rnd["n_novel"] == 0).all()
-
-
-def test_an_rnd_run_killed_with_kill_9_resumes_to_the_uninterrupted_logs(tmp_path):
-    config = pendulum("rnd", total_steps=2000, eval_every=200, checkpoint_every=200)
-    reference = train(config, tmp_path / "reference")
-    store = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "eecl_lite", "train", *config_to_argv(config), "--out", str(store), "--no-progress"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    folder = store / config.run_id()
-    deadline = time.time() + 180
-    while not checkpoint_files(store, config.run_id()) or len(pd.read_csv(folder / "evals.csv")) < 5:
-        assert proc.poll() is None, "training ended before it could be killed"
-        assert time.time() < deadline
-        time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert not (folder / "result.json").exists()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=300)
-    for name in ("evals.csv", "episodes.csv"):
-        assert (folder / name).read_bytes() == (reference / name).read_bytes()
 
 
 def test_an_rnd_run_is_not_packed_since_replaying_actions_cannot_rebuild_a_learned_bonus(tmp_path):

@@ -77,8 +77,9 @@ def test_env_return_is_logged_without_the_bonus(tmp_path):
     assert eecl["bonus_sum"][0] > 1000
 
 
-def test_kill_9_then_resume_gives_the_uninterrupted_logs(tmp_path):
-    config = pendulum("eecl", total_steps=2000, eval_every=200, checkpoint_every=200)
+@pytest.mark.parametrize("method", ["eecl", "rnd"])  # rnd: a bonus that learns, its networks and optimiser in the checkpoint
+def test_kill_9_then_resume_gives_the_uninterrupted_logs(tmp_path, method):
+    config = pendulum(method, total_steps=2000, eval_every=200, checkpoint_every=200)
     reference = train(config, tmp_path / "reference")
     store = tmp_path / "killed"
     cmd = [sys.executable, "-m", "eecl_lite", "train", *config_to_argv(config), "--out", str(store), "--no-progress"]
