@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 RESULTS = Path(__file__).resolve().parent / "results"
-PHASES = ("env", "act", "sample", "update", "eecl", "eval")
+PHASES = ("env", "act", "sample", "update", "bonus", "eval")
 
 
 def configs(steps: int) -> dict:

@@ -72,6 +72,7 @@ class OnStandardized:
 
     def __init__(self, module: EECL, standardizer: Standardizer) -> None:
         self.module, self.standardizer = module, standardizer
+        self.learns = bool(getattr(module, "learns", False))
 
     @property
     def n_novel(self) -> int:

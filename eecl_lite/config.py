@@ -186,7 +186,7 @@ class RunConfig:
     env_backend: str = "fast"
     """Lift only: fast (robosuite minus repeated per-substep work) or robosuite (unmodified); same numbers, so not part of the run's id."""
     setting: str = "benchmark"
-    """Lift only: benchmark (robosuite 1.5.2, hard_reset=False) or authors (robosuite 1.4.0 with its hard resets, run by the interpreter of `make setup-authors`; see AUTHORS_SETTING)."""
+    """Lift only: benchmark (robosuite 1.5.2, hard_reset=False) or authors (robosuite 1.4.0 with its hard resets, run by the interpreter of `make setup-authors`; see eecl_lite/tasks/lift_authors.py)."""
     mechanism_at: tuple[int, ...] = ()
     """Steps at which to log the critics' Q on the evaluation's initial states against their discounted returns, and the dead ReLU units (q_probe.csv, dead_units.csv); changes no number."""
     checkpoint_every: int = 5000

@@ -55,7 +55,10 @@ class _OneThreadProduct:
     times the product itself. A library cannot limit its user's threads for a whole process, as
     the CLI does, so this sets numpy's OpenBLAS to one thread for the one product and puts back
     the count it found, through the two C functions threadpoolctl finds (about a microsecond).
-    With any other BLAS, or if they cannot be found, it is the plain product.
+    With any other BLAS, or if they cannot be found, it is the plain product. The count is the
+    process's: a thread of the user's that changes it (or runs OpenBLAS) during those microseconds
+    races with this one, so a program that calls EECL from several threads should limit BLAS to
+    one thread itself, as the CLI does (the product then runs plainly).
     """
 
     def __init__(self) -> None:
@@ -69,8 +72,8 @@ class _OneThreadProduct:
         if n <= 1:
             np.dot(a, b, out=out)
             return
-        self._set(1)
         try:
+            self._set(1)
             np.dot(a, b, out=out)
         finally:
             self._set(n)
@@ -82,7 +85,9 @@ class _OneThreadProduct:
 
             libs = [c for c in ThreadpoolController().select(internal_api="openblas").lib_controllers if "numpy" in str(c.filepath)]
             if len(libs) == 1:
-                self._get, self._set = libs[0]._get_symbol("openblas_get_num_threads"), libs[0]._get_symbol("openblas_set_num_threads")
+                get, put = libs[0]._get_symbol("openblas_get_num_threads"), libs[0]._get_symbol("openblas_set_num_threads")
+                if get is not None and put is not None:
+                    self._get, self._set = get, put
         except Exception:  # threadpoolctl's internals moved: fall back to the plain product
             self._get = False
 

@@ -24,6 +24,7 @@ Profiles:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import math
 import os
@@ -93,7 +94,7 @@ class Profile:
         return self.kind == "study"
 
     def __getattr__(self, name: str) -> Any:  # a run field, read from the base config
-        if name.startswith("_"):
+        if name.startswith("_") or name in _PROFILE_FIELDS:  # not set yet (copy, unpickling): never recurse
             raise AttributeError(name)
         flat = self.config.flat()
         if name not in flat:
@@ -103,6 +104,7 @@ class Profile:
 
 #: What kinds of profile there are (``Profile.kind``).
 PROFILE_KINDS = ("plain", "study")
+_PROFILE_FIELDS = frozenset(f.name for f in dataclasses.fields(Profile)) | {"config", "is_study"}
 
 
 PROFILES: dict[str, Profile] = {

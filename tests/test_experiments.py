@@ -211,3 +211,13 @@ def test_the_ablation_tests_are_one_holm_family_over_runs_that_reached_the_budge
     # two pairs that disagree at Holm's level 0.05/6 could detect no difference a 500-step Lift episode allows; the page says so
     assert eps17["mde"] > 500 > eps1["mde"] and "An MDE above 500" in page.tests_about and f"MDE {eps1['mde']:.1f}" in page.conclusion
     assert "An MDE above" not in knob_study("threshold", "study", values=[0.1, 1.0], store=tmp_path).tests_about
+
+
+def test_a_profile_copies_and_pickles_without_reading_its_base_before_it_has_one():
+    import copy
+    import pickle
+
+    study = experiments.PROFILES["study"]
+    assert copy.deepcopy(study) == study and pickle.loads(pickle.dumps(study)).total_steps == study.total_steps
+    with pytest.raises(AttributeError):
+        experiments.Profile.__new__(experiments.Profile).seeds  # unset, not an endless lookup

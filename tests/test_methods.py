@@ -233,3 +233,20 @@ def test_every_run_file_name_is_typed_in_run_folder_alone():
     found = [f"{p.relative_to(PACKAGE)}:{node.lineno}: {node.value}" for p in PACKAGE.rglob("*.py") if p.name != "run_folder.py"
              for node in ast.walk(ast.parse(p.read_text())) if isinstance(node, ast.Constant) and node.value in names]  # fmt: skip
     assert found == []
+
+
+def test_every_seeded_reset_of_the_wrapper_restores_the_rnd_it_was_given():
+    """Even an RND that has learned already (its optimiser holds moments): each seeded reset
+    starts from the state the wrapper was built with, not from what the last episode left."""
+    module = RND(3)
+    for s in np.random.default_rng(0).normal(size=(20, 3)):
+        module.bonus(s)
+        module.update(s[None])
+    env = NoveltyBonus(gym.make("Pendulum-v1"), module)
+
+    def episode():
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        return [env.step(env.action_space.sample())[4]["bonus"] for _ in range(30)]
+
+    assert episode() == episode() == episode()

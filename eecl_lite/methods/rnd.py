@@ -128,6 +128,7 @@ class RND:
                 "count": self._count, "mean": self._mean.copy(), "m2": self._m2.copy(), "err_sq_mean": self._err_sq_mean})  # fmt: skip
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        state = copy.deepcopy(state)  # torch keeps the optimiser tensors it is given: later steps would change the caller's dict
         mean, m2 = np.asarray(state["mean"], dtype=np.float64), np.asarray(state["m2"], dtype=np.float64)
         if mean.shape != (self.state_dim,) or m2.shape != (self.state_dim,) or int(state["count"]) < 0:
             raise ValueError(f"RND state does not fit state_dim={self.state_dim} (statistics of shape {mean.shape}, count {state['count']!r})")
