@@ -456,7 +456,8 @@ LABELS = {m.name: m.label for m in method_registry.registered()}  # each method'
 #: One colour per kind of run on every page (``run_kind``): five of seaborn's colorblind palette;
 #: the authors' code is its grey, far from the paper's orange that it sits beside in chapter 4.
 COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#949494",
-          "td3-authors": "#56b4e9"}  # the authors' TD3 (the paper's own setting): TD3's hue, lighter
+          "td3-authors": "#56b4e9",  # the authors' TD3 (the paper's own setting): TD3's hue, lighter
+          "rnd": "#d55e00"}  # TD3+RND: the palette's vermillion
 
 
 def run_kind(config: Any) -> str:

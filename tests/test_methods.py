@@ -206,8 +206,9 @@ def test_an_rnd_run_is_not_packed_since_replaying_actions_cannot_rebuild_a_learn
 
 
 def test_rnd_is_labelled_by_its_registry_entry():
-    from eecl_lite.report import LABELS, run_label
+    from eecl_lite.report import COLORS, LABELS, run_label
 
+    assert set(LABELS) == set(method.names()) and set(LABELS) <= set(COLORS)  # every registered method has its label and colour
     assert LABELS["rnd"] == "TD3+RND" == run_label(RunConfig(method="rnd").replace(threshold=0.5))
     assert run_label(RunConfig(method="eecl").replace(threshold=0.5)) == "TD3+EECL (paper), ε = 0.5"
 
