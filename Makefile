@@ -22,6 +22,8 @@ title_12_ablation_decay := the reward decay γ_e
 CHAPTERS := $(sort $(filter-out ablation,$(basename $(notdir $(wildcard book/chapters/*.md)))) $(ABLATIONS))
 EXECUTED := $(addprefix book/,$(addsuffix .ipynb,$(CHAPTERS)))
 SMOKE := $(addprefix book/_smoke/,$(addsuffix .ipynb,$(CHAPTERS)))
+# Every module of the package, its rooms (methods/, tasks/, report/) too: a chapter is stale when one changes.
+PACKAGE := $(wildcard eecl_lite/*.py eecl_lite/*/*.py)
 MATHJAX := /usr/share/javascript/mathjax
 export MUJOCO_GL ?= egl
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
@@ -90,7 +92,7 @@ test-slow: setup
 
 smoke-notebooks: $(SMOKE)
 
-book/_smoke/%.ipynb: book/chapters/%.md eecl_lite/*.py
+book/_smoke/%.ipynb: book/chapters/%.md $(PACKAGE)
 	@mkdir -p book/_smoke
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
 	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 -p profile smoke $@.src.ipynb $@
@@ -98,13 +100,13 @@ book/_smoke/%.ipynb: book/chapters/%.md eecl_lite/*.py
 
 # The ablation pages: the one notebook, its title set and its knob injected (papermill's idiom).
 define ablation_rules
-book/_smoke/$(1).ipynb: book/chapters/ablation.md eecl_lite/*.py
+book/_smoke/$(1).ipynb: book/chapters/ablation.md $(PACKAGE)
 	@mkdir -p book/_smoke
 	sed 's/KNOB_TITLE/$$(title_$(1))/' $$< > $$@.src.md
 	$$(VENV)/bin/jupytext --quiet --to ipynb -o $$@.src.ipynb $$@.src.md
 	$$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 -p profile smoke -p knob $$(knob_$(1)) $$@.src.ipynb $$@
 	@rm -f $$@.src.ipynb $$@.src.md
-book/$(1).ipynb: book/chapters/ablation.md eecl_lite/*.py $$(wildcard data/runs/*/result.json)
+book/$(1).ipynb: book/chapters/ablation.md $(PACKAGE) $$(wildcard data/runs/*/result.json)
 	sed 's/KNOB_TITLE/$$(title_$(1))/' $$< > $$@.src.md
 	$$(VENV)/bin/jupytext --quiet --to ipynb -o $$@.src.ipynb $$@.src.md
 	$$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $$(BOOK_PARAMS) -p knob $$(knob_$(1)) $$@.src.ipynb $$@
@@ -123,7 +125,7 @@ book: setup notebooks _build/.mathjax
 notebooks: $(EXECUTED)
 
 # An executed chapter is stale when its source, the package or the store's finished runs change.
-book/%.ipynb: book/chapters/%.md eecl_lite/*.py $(wildcard data/runs/*/result.json)
+book/%.ipynb: book/chapters/%.md $(PACKAGE) $(wildcard data/runs/*/result.json)
 	$(VENV)/bin/jupytext --quiet --to ipynb -o $@.src.ipynb $<
 	$(VENV)/bin/papermill --no-progress-bar --log-level WARNING -k python3 $(BOOK_PARAMS) $@.src.ipynb $@
 	$(PY) book/tag_injected.py $@

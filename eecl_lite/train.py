@@ -20,7 +20,6 @@ uninterrupted run computes. The run's folder and its files are ``eecl_lite.run_f
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil
@@ -39,28 +38,14 @@ from eecl_lite.bonus import AUTHORS_SECOND_MODULE, bonus_modules, probe_modules
 from eecl_lite.config import ConfigError, RunConfig
 from eecl_lite.envs import episode_seed, run_env
 from eecl_lite.replay_buffer import ReplayBuffer
+from eecl_lite.run_record import EPISODE_COLUMNS, EVAL_COLUMNS, EVAL_EPISODE_COLUMNS, NoCheckpoint, RunRecord, guard_orphan_logs
 from eecl_lite.td3 import TD3
 from eecl_lite.transition import Diverged, Step, Transition
-from eecl_lite.video import save_policy
 
 __all__ = [
     "train", "evaluate", "episode_seed", "EVAL_COLUMNS", "EVAL_EPISODE_COLUMNS", "EPISODE_COLUMNS", "AUTHORS_SECOND_MODULE",
     "Diverged", "StopRequest", "NoCheckpoint",
 ]  # fmt: skip
-
-EVAL_COLUMNS = ["step", "return_mean", "return_std", "success_rate", "length_mean"]
-#: One row per evaluation episode: enough to define success any way after the fact.
-EVAL_EPISODE_COLUMNS = ["step", "episode", "return", "length", "success_steps", "longest_success"]
-EPISODE_COLUMNS = [
-    "episode", "step", "length", "env_return", "bonus_sum", "novel_states", "n_novel", "success",
-    "critic_loss", "actor_loss",
-]  # fmt: skip
-#: Where a run's time goes (``result.json``'s ``time_s``); "bonus" is scoring, probing and learning bonuses.
-TIMERS = ("env", "act", "sample", "update", "bonus", "eval")
-
-
-class NoCheckpoint(RuntimeError):
-    """The run folder holds logs that no checkpoint can continue; restarting would overwrite them."""
 
 
 class StopRequest:
@@ -155,9 +140,7 @@ def train(
                     try:
                         run.loop(progress if progress is not None else sys.stderr.isatty(), stop_at, Path(store) / rf.PAUSE_FILE)
                     except Diverged as err:
-                        finite = [e for e in run.evals if math.isfinite(e["return_mean"])]
-                        rf.write_json(run_dir / rf.FAILED, {"why": str(err), "step": run.t, "when": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-                                                            "last_finite_eval": finite[-1] if finite else None})  # fmt: skip
+                        run.record.fail(str(err), run.t)
                         raise
     except BaseException:
         if created and run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= {rf.LOCK}:
@@ -171,7 +154,8 @@ def train(
 
 
 class _Run:
-    """The state of one run: agent, buffers, bonus and probe memories, random streams and logs."""
+    """The learner of one run (agent, replay buffer, bonus and probe memories, random streams)
+    and the loop that trains it; what the run leaves behind is its ``record`` (``eecl_lite.run_record``)."""
 
     def __init__(self, config: RunConfig, run_dir: Path, ckpt_dir: Path, env: Any, eval_env: Any, restart: bool = False) -> None:
         self.config, self.run_dir, self.ckpt_dir, self.env, self.eval_env = config, run_dir, ckpt_dir, env, eval_env
@@ -181,42 +165,10 @@ class _Run:
         low, high = env.action_space.low, env.action_space.high
         self.agent = TD3(state_dim, low, high, config.td3)
         self._fresh_modules()
-        self.episode_columns = EPISODE_COLUMNS + list(self.probes)
+        self.record = RunRecord(config, run_dir, ckpt_dir, list(self.probes))
         self.t = 0  # environment steps taken
         self.episode = 0
-        self.evals: list[dict[str, Any]] = []
-        self.eval_episodes: list[dict[str, Any]] = []
-        self.episodes: list[dict[str, Any]] = []
-        self.states: list[np.ndarray] = []  # the visited-state sample, float16
-        self.q_probe: list[dict[str, Any]] = []  # the mechanism logs (eecl_lite.mechanism)
-        self.dead_units: list[dict[str, Any]] = []
-        self.wall = 0.0  # training seconds before this process (resumed runs)
-        self.timers = dict.fromkeys(TIMERS, 0.0)
-        self.last_checkpoint = 0
-        checkpoints.adopt_legacy(run_dir, ckpt_dir)
-        state, path, notes = checkpoints.load_latest(ckpt_dir)
-        self.rebuilt: dict[str, Any] = {}  # set when this sitting began by rebuilding a portable checkpoint
-        if portable.exists(run_dir) and self._unpack(restart, None if state is None else int(state["t"])):
-            state, path, more = checkpoints.load_latest(ckpt_dir)
-            notes += more
-        if state is None and notes:  # said only now: a rebuilt portable checkpoint would have saved the run
-            notes.append("no readable checkpoint is left: the run restarts from step 0")
-        for note in notes:
-            print(f"eecl_lite: {note}", file=sys.stderr)
-        self.sittings: list[dict[str, Any]] = []  # one entry per process that trained this run
-        if state is not None:
-            self._load(state, path)
-        else:
-            _guard_orphan_logs(config, run_dir, ckpt_dir, restart or bool(notes))  # every checkpoint damaged: restart, as the note says
-            self.meta = {
-                "run_id": config.run_id(), "command": " ".join(["python -m eecl_lite train", *config.to_argv()]),
-                "config": config.to_dict(), "algorithm_version": rf.ALGORITHM_VERSION, "provenance": rf.provenance(),
-            }  # fmt: skip
-            rf.write_json(run_dir / rf.CONFIG, self.meta)
-        prov = rf.provenance()
-        self.sittings.append({"from_step": self.t, "started": prov["started"], "git_commit": prov["git_commit"],
-                              "git_dirty": prov["git_dirty"], "env_backend": config.env_backend, "machine": prov["machine"],
-                              "cpu_type": prov["cpu_type"], **self.rebuilt})  # fmt: skip
+        self._resume(restart)
 
     def _fresh_modules(self) -> None:
         """An empty replay buffer, bonus and probe memories, as a run starts with them."""
@@ -240,7 +192,7 @@ class _Run:
         lap("act")
         step = self.transition(obs, action, self.t, lap)  # line 4: step; store (s, a, r + r_e, s', done)
         if self.config.state_sample_every and self.t % self.config.state_sample_every == 0:
-            self.states.append(obs.astype(np.float16))  # a log of visited states; changes nothing
+            self.record.states.append(obs.astype(np.float16))  # a log of visited states; changes nothing
         self.t += 1
         out = None
         if td3.learns_at(self.t):
@@ -294,8 +246,8 @@ class _Run:
         """Episodes until the budget, with a checkpoint at an episode end every ``checkpoint_every``
         steps; stops early, checkpointed, at ``stop_at``, on a signal or when ``pause_file`` exists."""
         cfg, clock = self.config, time.perf_counter
-        lap = _Laps(self.timers, clock)
-        start = clock() - self.wall
+        lap = _Laps(self.record.timers, clock)
+        start = clock() - self.record.wall
         sitting = (clock(), self.t)
         bar = _progress_bar(cfg, self.t, progress)
         if self.t == 0:
@@ -304,27 +256,27 @@ class _Run:
             row = self.run_episode(lap, bar)
             if row is None:
                 break  # the budget ended mid-episode
-            self.episodes.append(row)
+            self.record.episodes.append(row)
             self.episode += 1
             if bar is not None:
                 bar.set_postfix(ret=f"{row['env_return']:.1f}", refresh=False)
-            self._status(sitting, clock())
+            self.record.status(self.t, sitting, clock())
             if self.t >= cfg.total_steps:
                 break
             stop = (stop_at is not None and self.t >= stop_at) or StopRequest.signal is not None or pause_file.exists()
-            if stop or self.t - self.last_checkpoint >= cfg.checkpoint_every:
-                self.wall = clock() - start
-                if self.last_checkpoint != self.t:
+            if stop or self.t - self.record.last_checkpoint >= cfg.checkpoint_every:
+                self.record.wall = clock() - start
+                if self.record.last_checkpoint != self.t:
                     self._save()
                 if stop:
                     if bar is not None:
                         bar.close()
                     return
-        if self.evals[-1]["step"] != self.t:  # the budget is not a multiple of eval_every
+        if self.record.evals[-1]["step"] != self.t:  # the budget is not a multiple of eval_every
             self._evaluate()
         if bar is not None:
             bar.close()
-        self._finish(clock() - start)
+        self.record.finish(self.t, self.episode, self.agent.actor, self.transition.n_novel(), clock() - start)
 
     def _warmup_action(self) -> np.ndarray:
         """A warm-up action: uniform over the bounds, or (``start_action_std``) Gaussian around their centre."""
@@ -339,78 +291,73 @@ class _Run:
         cfg = self.config
         trace: list[tuple[np.ndarray, list[float]]] | None = [] if self.t in cfg.mechanism_at else None
         summary, rows = evaluate(self.agent, self.eval_env, cfg.seed + 100, cfg.eval_episodes, trace)
-        self.timers["eval"] += time.perf_counter() - t0
-        self.evals.append({"step": self.t, **summary})
-        self.eval_episodes += [{"step": self.t, **r} for r in rows]
-        rf.write_csv(self.run_dir / rf.EVALS, self.evals, EVAL_COLUMNS)  # visible while training
-        rf.write_csv(self.run_dir / rf.EVAL_EPISODES, self.eval_episodes, EVAL_EPISODE_COLUMNS)
+        self.record.timers["eval"] += time.perf_counter() - t0
+        self.record.add_evaluation(self.t, summary, rows)
         if trace is not None:
-            self.q_probe += mechanism.q_probe_rows(self.agent, trace, cfg.td3.discount, self.t)
-            self.dead_units += mechanism.dead_unit_rows(self.agent, self.buffer, self.t, cfg.seed)
-            self._write_mechanism()
+            self.record.add_mechanism(mechanism.q_probe_rows(self.agent, trace, cfg.td3.discount, self.t),
+                                      mechanism.dead_unit_rows(self.agent, self.buffer, self.t, cfg.seed))
 
-    def _write_mechanism(self) -> None:
-        rf.write_csv(self.run_dir / rf.Q_PROBE, self.q_probe, mechanism.Q_PROBE_COLUMNS)
-        rf.write_csv(self.run_dir / rf.DEAD_UNITS, self.dead_units, mechanism.DEAD_UNIT_COLUMNS)
-
-    def _status(self, sitting: tuple[float, int], now: float, rebuilding: tuple[int, int] | None = None) -> None:
-        """Where the run stands, for the sweep's status view (not a log: it has wall-clock times).
-        ``rebuilding``: (steps replayed, of how many) while a portable checkpoint is rebuilt."""
-        elapsed = now - sitting[0]
-        step = self.t if rebuilding is None else rebuilding[0]
-        status = {"step": step, "total_steps": self.config.total_steps, "updated": time.time(),
-                  "steps_per_s": (step - sitting[1]) / elapsed if elapsed > 0 else None, "pid": os.getpid()}  # fmt: skip
-        if rebuilding is not None:
-            status["rebuilding_to"] = rebuilding[1]
-        self.ckpt_dir.mkdir(parents=True, exist_ok=True)
-        tmp = self.ckpt_dir / (rf.STATUS + ".tmp")
-        tmp.write_text(json.dumps(status))
-        os.replace(tmp, self.ckpt_dir / rf.STATUS)  # readers never see half a file
-
-    # -- persistence --------------------------------------------------------------------
-    def _write_logs(self) -> None:
-        rf.write_csv(self.run_dir / rf.EPISODES, self.episodes, self.episode_columns)
-        rf.write_csv(self.run_dir / rf.EVALS, self.evals, EVAL_COLUMNS)
-        rf.write_csv(self.run_dir / rf.EVAL_EPISODES, self.eval_episodes, EVAL_EPISODE_COLUMNS)
-        if self.config.state_sample_every:
-            rf.atomic_write(self.run_dir / rf.STATES, _npy_bytes(np.asarray(self.states, dtype=np.float16).reshape(len(self.states), -1)))
-        if self.config.mechanism_at:
-            self._write_mechanism()
-
+    # -- checkpoints: the learner's state beside the record's ------------------------------
     def _save(self) -> None:
         for name, p in [*self.agent.actor.named_parameters(), *self.agent.critic.named_parameters()]:
             _check_finite(p.detach().numpy(), f"parameter {name}", self.t)
-        state = {
-            "t": self.t, "episode": self.episode, "wall": self.wall, "timers": self.timers,
-            "evals": self.evals, "eval_episodes": self.eval_episodes, "episodes": self.episodes, "states": self.states,
-            "q_probe": self.q_probe, "dead_units": self.dead_units,
-            "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
+        self.record.save({
+            "t": self.t, "episode": self.episode, "agent": self.agent.state_dict(), "buffer": self.buffer.state_dict(),
             "novelty": [m.state_dict() for m in self.novelty], "probes": {k: p.state_dict() for k, p in self.probes.items()},
-            "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(), "meta": self.meta,
-            "sittings": self.sittings,
-        }  # fmt: skip
-        self._write_logs()
-        checkpoints.save(state, self.ckpt_dir, self.t)
-        # after the checkpoint: the cost it states is never ahead of a state that can resume
-        rf.write_json(self.run_dir / rf.PROGRESS, {"step": self.t, "wall_s": self.wall, "time_s": self.timers, "sittings": self.sittings})
-        self.last_checkpoint = self.t
+            "rng": self.rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+        }, self.t)  # fmt: skip
 
-    def _unpack(self, restart: bool, local_step: int | None) -> bool:
+    def _load(self, state: dict[str, Any]) -> None:
+        self.t, self.episode = state["t"], state["episode"]
+        self.agent.load_state_dict(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        for module, d in zip(self.novelty, state["novelty"]):
+            module.load_state_dict(d)
+        for name, d in state.get("probes", {}).items():
+            self.probes[name].load_state_dict(d)
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.record.load(state, self.t)
+
+    def _resume(self, restart: bool) -> None:
+        """Continue from the newest good checkpoint here, or from the run folder's portable one
+        (rebuilt) when it is further on; else begin the run, unless that would overwrite logs."""
+        checkpoints.adopt_legacy(self.run_dir, self.ckpt_dir)
+        state, _, notes = checkpoints.load_latest(self.ckpt_dir)
+        rebuilt: dict[str, Any] = {}  # set when this sitting began by rebuilding a portable checkpoint
+        if portable.exists(self.run_dir):
+            rebuilt = self._unpack(restart, None if state is None else int(state["t"]))
+            if rebuilt:
+                state, _, more = checkpoints.load_latest(self.ckpt_dir)
+                notes += more
+        if state is None and notes:  # said only now: a rebuilt portable checkpoint would have saved the run
+            notes.append("no readable checkpoint is left: the run restarts from step 0")
+        for note in notes:
+            print(f"eecl_lite: {note}", file=sys.stderr)
+        if state is not None:
+            self._load(state)
+        else:
+            guard_orphan_logs(self.config, self.run_dir, self.ckpt_dir, restart or bool(notes))  # every checkpoint damaged: restart, as the note says
+            self.record.begin()
+        self.record.add_sitting(self.t, rebuilt)
+
+    def _unpack(self, restart: bool, local_step: int | None) -> dict[str, Any]:
         """Turn the run folder's portable checkpoint into a full one in the checkpoint directory
         (``eecl_lite.portable``) when no checkpoint here is as far on (``local_step``); True when
-        it did. Another machine paused this run, and its cache is gone."""
+        it did, with how (for the sitting's entry), else an empty dict. Another machine paused this
+        run, and its cache is gone."""
         record_path = self.run_dir / portable.RECORD
         try:
             record = portable.read(self.run_dir)
             t = int(record["t"])
             if local_step is not None and local_step >= t:
-                return False  # the checkpoint here continues the run as far or further
+                return {}  # the checkpoint here continues the run as far or further
             portable.check_here(record, self.config)
             print(f"eecl_lite: rebuilding {self.run_dir.name}'s checkpoint at step {t:,} from {portable.RECORD} "
                   "(stepping the environment through its episodes again)", file=sys.stderr)  # fmt: skip
             began = time.perf_counter()
             state = portable.rebuild(record, self.env, self.buffer, self.novelty, self.probes, self.config,
-                                     on_episode=lambda n: self._status((began, 0), time.perf_counter(), rebuilding=(n, t)))  # fmt: skip
+                                     on_episode=lambda n: self.record.status(n, (began, 0), time.perf_counter(), rebuilding=(n, t)))  # fmt: skip
         except (ValueError, portable.RebuildMismatch) as err:
             if not restart:
                 then = (f"to drop it and resume from the checkpoint here at step {local_step:,}" if local_step is not None
@@ -424,58 +371,11 @@ class _Run:
                 aside = rf.set_aside(self.run_dir)  # the record goes with the logs it belongs to
                 print(f"eecl_lite: {record_path}: {err}; restarting {self.run_dir.name} from step 0, its earlier logs and "
                       f"{portable.RECORD} are in {aside}", file=sys.stderr)  # fmt: skip
-            return False
+            return {}
         finally:  # a rebuild that began leaves filled modules; fresh ones for whatever comes next
             self._fresh_modules()
         checkpoints.save(state, self.ckpt_dir, t)
-        self.rebuilt = {"rebuilt_from_portable_at": t, "rebuild_s": round(time.perf_counter() - began, 1)}
-        return True
-
-    def _load(self, state: dict[str, Any], path: Path | None) -> None:
-        self.meta = state.get("meta") or json.loads((self.run_dir / rf.CONFIG).read_text())
-        started = self.meta["provenance"]["torch_threads"]
-        if started != torch.get_num_threads():
-            # Float reductions depend on the thread count; a resumed run must continue bit for bit.
-            raise ConfigError(f"torch_threads: run {self.run_dir.name} was started with {started} torch thread(s); "
-                              f"resume it with --torch-threads {started}, not {torch.get_num_threads()}")  # fmt: skip
-        self.t, self.episode, self.wall = state["t"], state["episode"], state["wall"]
-        self.timers.update({("bonus" if k == "eecl" else k): v for k, v in state["timers"].items()})  # "eecl": the bonus timer's old name
-        self.evals, self.episodes = state["evals"], state["episodes"]
-        self.eval_episodes, self.states = state.get("eval_episodes", []), state.get("states", [])
-        self.q_probe, self.dead_units = state.get("q_probe", []), state.get("dead_units", [])
-        self.agent.load_state_dict(state["agent"])
-        self.buffer.load_state_dict(state["buffer"])
-        for module, d in zip(self.novelty, state["novelty"]):
-            module.load_state_dict(d)
-        for name, d in state.get("probes", {}).items():
-            self.probes[name].load_state_dict(d)
-        self.rng.bit_generator.state = state["rng"]
-        torch.set_rng_state(state["torch_rng"])
-        self.sittings = state.get("sittings", [{"from_step": 0, "note": "sittings before this one were not recorded"}])
-        self.last_checkpoint = self.t
-        try:
-            json.loads((self.run_dir / rf.CONFIG).read_text())
-        except (OSError, ValueError):  # missing (a fresh clone) or garbled: the checkpoint carries it
-            print(f"eecl_lite: {self.run_dir / rf.CONFIG} was missing or unreadable; restored from the checkpoint", file=sys.stderr)
-            rf.write_json(self.run_dir / rf.CONFIG, self.meta)
-        # Rows logged after the checkpoint belong to work that is about to be redone.
-        self._write_logs()
-
-    def _finish(self, wall: float) -> None:
-        self._write_logs()
-        (self.run_dir / rf.PROGRESS).unlink(missing_ok=True)  # result.json below says it all
-        rf.atomic_write(self.run_dir / rf.POLICY_PT, lambda fh: torch.save(self.agent.actor.state_dict(), fh))
-        save_policy(self.agent.actor, self.run_dir)  # small enough to commit: videos without retraining
-        last = self.evals[-1]
-        rf.write_json(self.run_dir / rf.RESULT, {
-            "run_id": self.config.run_id(), "steps": self.t, "episodes": self.episode,
-            "final_return_mean": last["return_mean"], "final_success_rate": last["success_rate"],
-            "wall_s": wall, "steps_per_s": self.t / wall if wall > 0 else math.nan,
-            "time_s": self.timers, "n_novel": self.transition.n_novel(), "log_sha256": rf.log_hashes(self.run_dir),
-            "algorithm_version": self.meta.get("algorithm_version", 1), "sittings": self.sittings,
-        })  # fmt: skip
-        checkpoints.discard(self.ckpt_dir)
-        (self.run_dir / portable.RECORD).unlink(missing_ok=True)  # the finished run needs no resuming
+        return {"rebuilt_from_portable_at": t, "rebuild_s": round(time.perf_counter() - began, 1)}
 
 
 # -- helpers ---------------------------------------------------------------------------
@@ -492,19 +392,6 @@ class _Laps:
         now = self.clock()
         self.timers[part] += now - self.last
         self.last = now
-
-
-def _guard_orphan_logs(config: RunConfig, run_dir: Path, ckpt_dir: Path, restart: bool) -> None:
-    """Logs without a checkpoint (another machine's run, a cleared cache) are not overwritten
-    silently (``run_folder.orphan_step`` says when nothing would be lost)."""
-    last = rf.orphan_step(run_dir, config.checkpoint_every)
-    if last == 0:
-        return
-    if not restart:
-        raise NoCheckpoint(f"run {run_dir.name} has logs up to step {last:,} but no checkpoint in {ckpt_dir}; it cannot resume here. "
-                           "Rerun with --restart to train it from step 0 (its logs are moved to before-restart/)")  # fmt: skip
-    aside = rf.set_aside(run_dir)
-    print(f"eecl_lite: restarting {run_dir.name} from step 0; its earlier logs (to step {last:,}) are in {aside}", file=sys.stderr)
 
 
 def _check_memory(config: RunConfig, state_dim: int, action_dim: int) -> None:
@@ -530,14 +417,6 @@ def _available_memory() -> int | None:
 def _check_finite(x: np.ndarray, what: str, step: int) -> None:
     if not np.isfinite(x).all():
         raise Diverged(f"{what} is not finite at step {step}")
-
-
-def _npy_bytes(array: np.ndarray) -> bytes:
-    import io
-
-    buf = io.BytesIO()
-    np.save(buf, array)
-    return buf.getvalue()
 
 
 def _progress_bar(config: RunConfig, initial: int, enabled: bool) -> Any:

@@ -24,7 +24,8 @@ from eecl_lite.wrappers import NoveltyBonus
 PACKAGE = Path(eecl_lite.__file__).parent
 #: Where the study's arms are chosen by name (its design and its pages): "TD3 against TD3+EECL" is
 #: what they compute. Everywhere else a method is only ever asked for its registry entry.
-STUDY_MODULES = {"experiments.py", "paper_setting.py", "answer.py", "report.py", "effects.py", "replay.py"}
+STUDY_MODULES = {"experiments.py", "paper_setting.py", "answer.py", "effects.py", "replay.py", "report/comparisons.py", "report/figures.py",
+                 "report/pages.py"}
 
 
 def pendulum(method_name="td3", **changes):
@@ -54,7 +55,7 @@ def _method_comparisons(path: Path) -> list[str]:
 
 
 def test_no_module_outside_a_methods_own_file_branches_on_its_name():
-    files = [p for p in PACKAGE.rglob("*.py") if p.parent.name != "methods" and p.name not in STUDY_MODULES]
+    files = [p for p in PACKAGE.rglob("*.py") if p.parent.name != "methods" and p.relative_to(PACKAGE).as_posix() not in STUDY_MODULES]
     assert len(files) > 20
     assert [hit for f in files for hit in _method_comparisons(f)] == []
 

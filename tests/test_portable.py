@@ -2,6 +2,7 @@
 and a record that cannot continue it bit for bit is refused before anything is written."""
 
 import io
+import json
 import lzma
 import shutil
 
@@ -68,7 +69,7 @@ def test_the_record_holds_actions_not_the_buffer_and_the_sitting_says_it_was_reb
     assert not {"buffer", "novelty", "probes"} & set(record)
     assert record["portable"]["actions"].shape == (600, 1) and sum(record["portable"]["lengths"]) == 600
     train(config, tmp_path, stop_at=800)
-    assert train_module.json.loads((folder / "progress.json").read_text())["sittings"][-1]["rebuilt_from_portable_at"] == 600
+    assert json.loads((folder / "progress.json").read_text())["sittings"][-1]["rebuilt_from_portable_at"] == 600
 
 
 def test_pause_packs_every_paused_run_once(tmp_path, capsys):
