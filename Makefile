@@ -28,7 +28,7 @@ MATHJAX := /usr/share/javascript/mathjax
 export MUJOCO_GL ?= egl
 export PYDEVD_DISABLE_FILE_VALIDATION := 1
 
-.PHONY: setup setup-authors sweep-paper status-paper pause-paper final-eval replays system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
+.PHONY: setup setup-authors sweep-paper status-paper pause-paper final-eval replays exploration system-deps test test-slow book notebooks reproduce sweep status pause bench parity screenshots clean help
 .DELETE_ON_ERROR:
 
 help:
@@ -133,16 +133,16 @@ book/%.ipynb: book/chapters/%.md $(PACKAGE) $(wildcard data/runs/*/result.json)
 
 # The study's page reads the committed prefix of unfinished runs too, and every results page
 # says how far each unfinished run has logged (report.page_note; chapter 10's table of runs).
-$(addprefix book/,$(addsuffix .ipynb,03_eecl 06_comparison 04_paper_vs_code 14_reproducing 07_claims $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
+$(addprefix book/,$(addsuffix .ipynb,03_eecl 06_comparison 04_paper_vs_code 15_reproducing 07_claims $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
 # The paper's-setting page reads its own store, finished runs and unfinished ones alike; the
 # intro's answer reads both stores, and the study's post-hoc rows and mechanism figure the final
 # policies' evaluations and the mechanism replays.
 book/09_paper_setting.ipynb book/01_intro.ipynb: $(wildcard data/authors/*/evals.csv data/authors/*/result.json data/authors/*/final_eval.csv)
 book/07_claims.ipynb: $(wildcard data/runs/*/final_eval.csv data/replays/*/evals.csv data/replays/*/q_probe.csv data/replays/*/dead_units.csv data/replays/*/replay.json)
 # The reproducing page tables every other chapter's execution time, so it runs after them.
-book/14_reproducing.ipynb: $(filter-out book/14_reproducing.ipynb,$(EXECUTED))
+book/15_reproducing.ipynb: $(filter-out book/15_reproducing.ipynb,$(EXECUTED))
 # The performance page plots the benchmarks' results.
-book/13_performance.ipynb: $(wildcard benchmarks/results/*) benchmarks/targets.py
+book/14_performance.ipynb: $(wildcard benchmarks/results/*) benchmarks/targets.py
 
 _build/.mathjax: | setup
 	@mkdir -p $@ && rm -rf $@/mathjax && cp -r $(MATHJAX) $@/mathjax
@@ -176,6 +176,11 @@ pause-paper:
 # critics' values and dead units logged (data/replays; resumable; queue beside the paper's sweep).
 replays: setup
 	$(PY) -m eecl_lite.replay --mechanism
+
+# The exploratory comparison (not a test of the paper): TD3+RND and TD3 with exploration noise 0.2,
+# seeds 0-2 to 100k, into data/exploration (resumable; queue it beside the paper's sweep).
+exploration: setup
+	$(PY) -m eecl_lite.experiments study --exploration $(if $(filter 1,$(RESTART)),--restart)
 
 # The final policies of finished runs on 100 fixed initial states (inference only): the study's
 # under this venv, the paper's setting's under robosuite 1.4.0's.

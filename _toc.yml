@@ -16,7 +16,8 @@ chapters:
   - file: book/10_ablation_threshold
   - file: book/11_ablation_scale
   - file: book/12_ablation_decay
-  - file: book/13_performance
-  - file: book/14_reproducing
-  - file: book/15_glossary
-  - file: book/16_references
+  - file: book/13_exploration
+  - file: book/14_performance
+  - file: book/15_reproducing
+  - file: book/16_glossary
+  - file: book/17_references

@@ -43,7 +43,8 @@ from eecl_lite.store import load_evals, progress
 
 __all__ = ["Profile", "PROFILES", "GRIDS", "STORES", "base_config", "comparison", "ablation", "budget", "variants", "all_runs",
            "study_runs", "STUDY_GRIDS", "defined_runs", "study_ablation", "study_variants", "long_study_runs", "current_study_runs", "headline_budget", "primary_runs", "pilot_budget", "pilot_runs", "learning_gate", "SeedCount", "seed_count", "seed_list",
-           "EXTENSION_FACTOR", "TRAINING_ORDER", "study_sweep", "HEADLINE_GROUPS", "GROUP_NAMES", "benchmark_script"]
+           "EXTENSION_FACTOR", "TRAINING_ORDER", "study_sweep", "HEADLINE_GROUPS", "GROUP_NAMES", "benchmark_script",
+           "exploration_runs", "exploration_arms", "EXPLORATION_STORES", "EXPLORATION_STEPS", "EXPLORATION_NOISE"]
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -621,11 +622,28 @@ def exploration_runs(profile: str = "study") -> list[RunConfig]:
     return [arm.replace(seed=s) for arm in arms for s in p.seeds[:3]]
 
 
+#: Where the exploratory runs live: their own store beside the study's, so no study page ever
+#: reads them; at smoke size, the smoke store (CI trains them there).
+EXPLORATION_STORES: dict[str, Path] = {"study": ROOT / "data" / "exploration", "study-smoke": STORES["study-smoke"]}
+
+
+def exploration_arms(profile: str = "study", store: str | os.PathLike[str] | None = None) -> dict[str, list[RunConfig]]:
+    """The exploratory comparison's four arms, seeds 0-2 each, by kind: TD3 and TD3+EECL (the
+    study's primary runs, in ``STORES[profile]``; their first ``EXPLORATION_STEPS`` are the
+    comparison's), TD3+RND and TD3 with exploration noise ``EXPLORATION_NOISE`` (``exploration_runs``,
+    in ``EXPLORATION_STORES[profile]``)."""
+    seeds = _profile(profile).seeds[:3]
+    study = [c for c in primary_runs(profile, store or STORES[profile]) if c.seed in seeds]
+    new = exploration_runs(profile)
+    return {"td3": [c for c in study if c.method == "td3"], "eecl": [c for c in study if c.method == "eecl"],
+            "rnd": [c for c in new if c.method == "rnd"], "td3-noise": [c for c in new if c.method == "td3"]}  # fmt: skip
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m eecl_lite.experiments", description="Train every run the book needs (resumable).")
     parser.add_argument("profile", choices=list(PROFILES))
     parser.add_argument("--workers", type=int, default=2, help="training processes at once (default 2)")
-    parser.add_argument("--store", type=Path, default=None, help="run store (default: the profile's)")
+    parser.add_argument("--store", type=Path, default=None, help="run store (default: the profile's; with --exploration, EXPLORATION_STORES)")
     parser.add_argument("--checkpoint-dir", type=Path, default=None, help="checkpoint directory (default: $EECL_LITE_CHECKPOINTS or ~/.cache/eecl_lite/checkpoints)")
     parser.add_argument("--milestone", type=int, default=None, help="bring every run to this step before any goes further (default: the profile's)")
     parser.add_argument("--list", action="store_true", help="print the runs and whether they are done, train nothing")
@@ -643,7 +661,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     from eecl_lite.sweep import pause, print_status, sweep
 
-    store = args.store or STORES[args.profile]
+    store = args.store or (EXPLORATION_STORES.get(args.profile, STORES[args.profile]) if args.exploration else STORES[args.profile])
     if args.pause:  # at once: it reads no logs
         return pause(store, args.checkpoint_dir)
     runs = all_runs(args.profile)

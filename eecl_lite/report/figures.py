@@ -12,7 +12,7 @@ import pandas as pd
 
 from eecl_lite import method as method_registry
 from eecl_lite import seed_statistics
-from eecl_lite.config import EECLConfig
+from eecl_lite.config import EECLConfig, TD3Config
 from eecl_lite.seed_statistics import iqm
 
 __all__ = [
@@ -167,12 +167,16 @@ LABELS = {m.name: m.label for m in method_registry.registered()}  # each method'
 #: the authors' code is its grey, far from the paper's orange that it sits beside in chapter 4.
 COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#949494",
           "td3-authors": "#56b4e9",  # the authors' TD3 (the paper's own setting): TD3's hue, lighter
-          "rnd": "#d55e00"}  # TD3+RND: the palette's vermillion
+          "rnd": "#d55e00",  # TD3+RND: the palette's vermillion
+          "td3-noise": "#ca9161"}  # TD3 with more exploration noise (the exploratory page): the palette's brown
 
 
 def run_kind(config: Any) -> str:
     """A run's kind as the study compares them: its method, or ``eecl-std`` for the paper's EECL
-    on standardised states, whatever other knob it sets."""
+    on standardised states, whatever other knob it sets, or ``td3-noise`` for TD3 with another
+    exploration noise than the paper's."""
+    if config.method == "td3" and config.td3.expl_noise != TD3Config().expl_noise:
+        return "td3-noise"
     return "eecl-std" if config.method == "eecl" and config.eecl.standardize else config.method
 
 
@@ -193,10 +197,12 @@ def knob_text(value: float) -> str:
 
 
 def run_label(config: Any) -> str:
-    """A run's method as the pages name it, with every EECL knob it sets away from the paper's
-    value, e.g. "TD3+EECL (paper) on standardised states, ε = 2.4, r_max = 0.25" (its ε always
+    """A run's method as the pages name it, with its exploration noise σ and every EECL knob it
+    sets away from the paper's value, e.g. "TD3+EECL (paper) on standardised states, ε = 2.4, r_max = 0.25" (its ε always
     shown there, since the paper's 0.1 is on raw states); TD3 has no knobs."""
     label, reads = LABELS[config.method], method_registry.get(config.method).eecl_fields
+    if config.td3.expl_noise != TD3Config().expl_noise:  # TD3's own way to explore more, any method's
+        label += f", σ = {knob_text(config.td3.expl_noise)}"
     if not reads:  # a method without EECL knobs (TD3, RND) is its label
         return label
     paper, e = EECLConfig(), config.eecl
