@@ -225,6 +225,23 @@ def test_the_exploratory_comparisons_runs_are_pinned_before_they_train():
     assert {c.total_steps for c in runs} == {100_000} and [c.td3.expl_noise for c in runs] == [0.1] * 3 + [0.2] * 3
 
 
+def test_the_exploratory_page_reads_td3_and_eecl_from_the_study_and_the_new_arms_from_their_own_store():
+    """The page's four arms: the study's primary TD3 and TD3+EECL runs of seeds 0-2 (their first
+    100k are the comparison's), and the two new arms, which live in data/exploration so that no
+    study page ever reads them; each arm has its own colour and a label that says what it is."""
+    from eecl_lite.experiments import EXPLORATION_STORES, STORES, exploration_arms, exploration_runs, primary_runs
+    from eecl_lite.report import COLORS, run_kind, run_label
+
+    arms = exploration_arms("study")
+    study = {c.run_id() for c in primary_runs("study", STORES["study"])}
+    assert [c.seed for c in arms["td3"]] == [c.seed for c in arms["eecl"]] == [0, 1, 2]
+    assert {c.run_id() for c in arms["td3"] + arms["eecl"]} <= study
+    assert arms["rnd"] + arms["td3-noise"] == exploration_runs("study")
+    assert EXPLORATION_STORES["study"] != STORES["study"] and EXPLORATION_STORES["study"].name == "exploration"
+    assert {run_kind(c) for k in arms for c in arms[k]} == set(arms) and set(arms) <= set(COLORS)
+    assert run_label(arms["td3-noise"][0]) == "TD3, σ = 0.2" and run_label(arms["td3"][0]) == "TD3"
+
+
 def test_every_run_file_name_is_typed_in_run_folder_alone():
     """A run folder's files are named once (``eecl_lite.run_folder``): a second spelling elsewhere
     is how a renamed file leaves a reader looking at the old name."""

@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from eecl_lite.report import HELD_STEPS, held_success, iqm
+from eecl_lite.report import HELD_STEPS, held_success, iqm, mechanism_summary
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
@@ -656,3 +656,14 @@ def test_one_pair_gets_its_difference_and_no_interval():
     v = paired_verdict([1.0], [3.0])
     assert v["diff"] == 2.0 and np.isnan(v["ci_low"]) and v["verdict"] == "inconclusive" and v["pairs"] == 1 and v["provisional"]
     assert paired_verdict([1.0, np.nan], [np.nan, 2.0])["pairs"] == 0  # no pair with both scores
+
+
+def test_the_mechanism_summary_averages_critics_probes_then_seeds_and_pools_dead_units():
+    q = pd.DataFrame({"method": ["td3"] * 4, "seed": [0, 0, 1, 1], "step": [10] * 4, "probe": [0, 1, 0, 1],
+                      "q1": [1.0, 3.0, 10.0, 10.0], "q2": [3.0, 5.0, 10.0, 10.0], "mc_return": [5.0, 5.0, 1.0, 1.0]})
+    dead = pd.DataFrame({"method": ["td3"] * 6, "seed": [0, 0, 0, 1, 1, 1], "step": [10] * 6, "network": ["actor", "q1", "q2"] * 2,
+                         "layer": [1] * 6, "units": [100, 10, 10, 100, 10, 10], "dead": [90, 1, 2, 90, 3, 4]})
+    row = mechanism_summary(q, dead).iloc[0]
+    assert row["q"] == pytest.approx((3.0 + 10.0) / 2) and row["mc_return"] == pytest.approx(3.0)
+    assert row["seeds"] == 2 and row["q_above"] == 1  # seed 0's critics (3.0) stand below its return (5.0), seed 1's above
+    assert row["dead"] == pytest.approx(10 / 40)  # the critics' units only, pooled: the actor's dead units do not count

@@ -23,7 +23,7 @@ from eecl_lite.report.comparisons import (CLAIM, DIRECTION, EXTENSION_WHAT, NOVE
 from eecl_lite.report.figures import (COLORS, KNOB_SYMBOLS, LABELS, knob_text, plot_curves, plot_knob, plot_mechanism, plot_overlaid,
                                       plot_paired_differences, run_color, run_kind, run_label)
 from eecl_lite.report.metrics import (BONUS_COLUMNS, HELD_STEPS, SAC_ANCHOR, bonus_paid_by, bonus_per_run, bonus_use, common_steps, held_success,
-                                      novel_per_window, novel_rate, per_run, step_weighted_mean, steps_to, summary_table)
+                                      mechanism_summary, novel_per_window, novel_rate, per_run, step_weighted_mean, steps_to, summary_table)
 from eecl_lite.report.pages import KnobStudy, ablation_family, knob_runs, knob_study, page_note, secondary_family, source, tests_text
 from eecl_lite.report.replays import REPLAY_EVERY, replay_match, replay_median_episode, show_replay
 from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable_effect, paired_min_detectable_effect, performance_profile,
@@ -32,7 +32,7 @@ from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable
 __all__ = [
     "iqm", "iqm_difference", "probability_of_improvement", "performance_profile", "min_detectable_effect", "paired_min_detectable_effect",
     "seeds_needed", "holm", "HELD_STEPS", "SAC_ANCHOR", "held_success", "per_run", "steps_to", "step_weighted_mean", "novel_per_window",
-    "novel_rate", "BONUS_COLUMNS", "bonus_paid_by", "bonus_per_run", "bonus_use", "common_steps", "summary_table", "compare", "verdict",
+    "novel_rate", "BONUS_COLUMNS", "bonus_paid_by", "bonus_per_run", "bonus_use", "common_steps", "summary_table", "mechanism_summary", "compare", "verdict",
     "interval_side", "paired_verdict", "paired_t_p", "few_pairs_caution", "NOVEL_EVERYWHERE", "PRIMARY_PAIRS", "CLAIM", "Verdict",
     "DIRECTION", "PrimaryComparison", "primary_comparison", "EXTENSION_WHAT", "extension_comparison", "holm_family", "plot_curves",
     "plot_overlaid", "plot_paired_differences", "plot_mechanism", "plot_knob", "LABELS", "COLORS", "run_kind", "run_color", "KNOB_SYMBOLS",

@@ -10,7 +10,7 @@ from scipy.integrate import trapezoid
 
 __all__ = [
     "HELD_STEPS", "SAC_ANCHOR", "held_success", "per_run", "steps_to", "step_weighted_mean", "novel_per_window", "novel_rate",
-    "BONUS_COLUMNS", "bonus_paid_by", "bonus_per_run", "bonus_use", "common_steps", "summary_table"
+    "BONUS_COLUMNS", "bonus_paid_by", "bonus_per_run", "bonus_use", "common_steps", "summary_table", "mechanism_summary"
 ]  # fmt: skip
 
 
@@ -170,3 +170,18 @@ def summary_table(runs: pd.DataFrame, by: Sequence[str]) -> pd.DataFrame:
         **({"held_success_mean": ("final_held_success", "mean")} if "final_held_success" in runs else {}),
     )
     return agg.round(2)
+
+
+def mechanism_summary(q: pd.DataFrame, dead: pd.DataFrame, by: str = "method") -> pd.DataFrame:
+    """The mechanism figure in numbers, one row per ``by`` value and logged step: the critics'
+    mean Q at the probe states (``q``, the two critics averaged, then the probes, then the
+    seeds), the discounted return that followed them (``mc_return``, likewise), on how many
+    seeds Q stood above that return (``q_above``, of ``seeds``), and the share of the critics'
+    hidden units that were dead (``dead``, pooled over the seeds). Rows of ``q_probe.csv`` and
+    ``dead_units.csv`` with ``by`` and ``seed`` columns (``replay.mechanism_logs``)."""
+    per_seed = (q.assign(q=(q["q1"] + q["q2"]) / 2).groupby([by, "step", "seed"])[["q", "mc_return"]].mean().reset_index())
+    out = per_seed.groupby([by, "step"]).agg(q=("q", "mean"), mc_return=("mc_return", "mean"), seeds=("seed", "nunique"))
+    out["q_above"] = per_seed.assign(above=per_seed["q"] > per_seed["mc_return"]).groupby([by, "step"])["above"].sum()
+    critics = dead[dead["network"].isin(["q1", "q2"])].groupby([by, "step"])[["dead", "units"]].sum()
+    out["dead"] = critics["dead"] / critics["units"]
+    return out.reset_index()
