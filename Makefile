@@ -138,6 +138,8 @@ $(addprefix book/,$(addsuffix .ipynb,03_eecl 06_comparison 04_paper_vs_code 15_r
 # intro's answer reads both stores, and the study's post-hoc rows and mechanism figure the final
 # policies' evaluations and the mechanism replays.
 book/09_paper_setting.ipynb book/01_intro.ipynb: $(wildcard data/authors/*/evals.csv data/authors/*/result.json data/authors/*/final_eval.csv)
+# The exploratory page reads its own store's logs, finished or not, and the study's runs' prefixes.
+book/13_exploration.ipynb: $(wildcard data/exploration/*/evals.csv data/exploration/*/episodes.csv data/exploration/*/result.json data/runs/*/evals.csv)
 book/07_claims.ipynb: $(wildcard data/runs/*/final_eval.csv data/replays/*/evals.csv data/replays/*/q_probe.csv data/replays/*/dead_units.csv data/replays/*/replay.json)
 # The reproducing page tables every other chapter's execution time, so it runs after them.
 book/15_reproducing.ipynb: $(filter-out book/15_reproducing.ipynb,$(EXECUTED))

@@ -308,6 +308,7 @@ class _Run:
         }, self.t)  # fmt: skip
 
     def _load(self, state: dict[str, Any]) -> None:
+        self.record.load(state, int(state["t"]))  # first: it refuses a thread count the run did not start with
         self.t, self.episode = state["t"], state["episode"]
         self.agent.load_state_dict(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
@@ -317,7 +318,6 @@ class _Run:
             self.probes[name].load_state_dict(d)
         self.rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
-        self.record.load(state, self.t)
 
     def _resume(self, restart: bool) -> None:
         """Continue from the newest good checkpoint here, or from the run folder's portable one
@@ -344,7 +344,7 @@ class _Run:
     def _unpack(self, restart: bool, local_step: int | None) -> dict[str, Any]:
         """Turn the run folder's portable checkpoint into a full one in the checkpoint directory
         (``eecl_lite.portable``) when no checkpoint here is as far on (``local_step``); True when
-        it did, with how (for the sitting's entry), else an empty dict. Another machine paused this
+        it did, how (for the sitting's entry), else an empty dict. Another machine paused this
         run, and its cache is gone."""
         record_path = self.run_dir / portable.RECORD
         try:

@@ -201,12 +201,12 @@ def run_label(config: Any) -> str:
     sets away from the paper's value, e.g. "TD3+EECL (paper) on standardised states, ε = 2.4, r_max = 0.25" (its ε always
     shown there, since the paper's 0.1 is on raw states); TD3 has no knobs."""
     label, reads = LABELS[config.method], method_registry.get(config.method).eecl_fields
-    if config.td3.expl_noise != TD3Config().expl_noise:  # TD3's own way to explore more, any method's
-        label += f", σ = {knob_text(config.td3.expl_noise)}"
+    # TD3's own way to explore more, any method's: after the method's own knobs
+    noise = [f"σ = {knob_text(config.td3.expl_noise)}"] if config.td3.expl_noise != TD3Config().expl_noise else []
     if not reads:  # a method without EECL knobs (TD3, RND) is its label
-        return label
+        return ", ".join([label, *noise])
     paper, e = EECLConfig(), config.eecl
     parts = [f"ε = {knob_text(e.threshold)}"] if e.standardize else []
     parts += [f"{KNOB_SYMBOLS[k]} = {knob_text(getattr(e, k))}" for k in KNOB_SYMBOLS
               if k in reads and getattr(e, k) != getattr(paper, k) and not (k == "threshold" and e.standardize)]  # fmt: skip
-    return ", ".join([label + (" on standardised states" if e.standardize else ""), *parts])
+    return ", ".join([label + (" on standardised states" if e.standardize else ""), *parts, *noise])
