@@ -26,7 +26,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from eecl_lite import task as task_registry
 from eecl_lite.config import ENV_BACKENDS, OBSERVATION_SETS, ConfigError, RunConfig, check_env_id
 
 __all__ = ["make_env", "run_env", "episode_seed", "check_env_id", "LiftEnv", "import_robosuite", "render_frame", "observation_layout",
@@ -159,7 +158,6 @@ def make_env(
     seed: int = 0,
     observation_set: str = "robosuite-1.5.2",
     env_backend: str = "fast",
-    setting: str = "benchmark",
 ) -> gym.Env:
     """Build an environment.
 
@@ -175,19 +173,11 @@ def make_env(
     :param observation_set: Lift: which parts of robosuite's observation to keep (``OBSERVATION_PARTS``).
     :param env_backend: Lift: "fast" (robosuite with its repeated per-substep work cut,
         ``eecl_lite.fast_lift``; the same numbers bit for bit) or "robosuite" (unmodified).
-    :param setting: Lift: "benchmark" (robosuite 1.5.2, the study's) or "authors" (robosuite 1.4.0
-        with hard resets, ``eecl_lite.authors_lift``; only under the interpreter of ``make setup-authors``).
+
+    The paper's own setting (robosuite 1.4.0) is another task with its own interpreter: build it
+    from a run's config with ``run_env(RunConfig(setting="authors", ...))`` (``eecl_lite/tasks``).
     """
     check_env_id(env_id)
-    if setting not in task_registry.settings():
-        raise ConfigError(f"setting: unknown {setting!r}; choose one of {', '.join(task_registry.settings())}")
-    if setting == "authors":
-        if env_id != "Lift" or render_size is not None or observation_set != "robosuite-1.4.0" or env_backend != "robosuite":
-            raise ConfigError("setting: the authors' setting is Lift with observation_set robosuite-1.4.0, env_backend robosuite and no renderer "
-                              f"(got env {env_id!r}, observation_set {observation_set!r}, env_backend {env_backend!r}, render_size {render_size!r})")  # fmt: skip
-        from eecl_lite.authors_lift import make_authors_lift
-
-        return make_authors_lift(horizon=horizon, reward_shaping=reward_shaping, control_freq=control_freq, controller=controller, seed=seed)
     if env_backend not in ENV_BACKENDS:
         raise ConfigError(f"env_backend: unknown {env_backend!r}; choose one of {', '.join(ENV_BACKENDS)}")
     if observation_set not in OBSERVATION_PARTS:

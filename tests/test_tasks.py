@@ -1,5 +1,6 @@
 """Tasks as registered objects: each owns its construction, interpreter, fields and backends."""
 
+import inspect
 import sys
 
 import gymnasium as gym
@@ -7,6 +8,7 @@ import pandas as pd
 import pytest
 
 from eecl_lite import ConfigError, RunConfig, task
+from eecl_lite.envs import make_env, run_env
 from eecl_lite.store import interpreter
 from eecl_lite.tasks.lift_authors import FIELDS
 from eecl_lite.train import train
@@ -34,6 +36,13 @@ def test_a_tasks_fields_are_checked_by_its_entry():
         RunConfig(**{**FIELDS, "env_backend": "fast"})
     with pytest.raises(ConfigError, match="probe_thresholds_std must be empty for Lift \\(robosuite 1.4.0"):
         RunConfig(**FIELDS, probe_thresholds_std=(1.0,))
+
+
+def test_the_papers_setting_is_built_only_through_its_task():
+    # make_env is the benchmark setting's builder; robosuite 1.4.0's Lift has one way in, its task
+    assert "setting" not in inspect.signature(make_env).parameters
+    with pytest.raises(ConfigError, match=r"needs robosuite 1\.4\.0, this interpreter .* has 1\.5\.2"):
+        run_env(RunConfig(**FIELDS))
 
 
 def _third_task(monkeypatch, **fields):
