@@ -117,6 +117,7 @@ $(foreach a,$(ABLATIONS),$(eval $(call ablation_rules,$(a))))
 
 # -- the book -------------------------------------------------------------------------
 book: setup notebooks _build/.mathjax
+	@rm -rf _build/html  # a renamed or removed chapter's old page would linger; Sphinx rewrites every page from its cache
 	$(VENV)/bin/jupyter-book build . -n -W --keep-going --builder html
 	@cp -r _build/.mathjax/mathjax _build/html/_static/
 	$(PY) book/check_html.py _build/html
