@@ -43,9 +43,9 @@ help:
 	@echo "make screenshots  headless-Chromium screenshots of the built pages into _build/screenshots"
 
 # -- environment ----------------------------------------------------------------------
-setup: $(VENV)/.installed system-deps
+setup: system-deps $(VENV)/.installed
 
-$(VENV)/.installed: pyproject.toml constraints.txt
+$(VENV)/.installed: pyproject.toml constraints.txt | system-deps
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install --quiet --upgrade pip
 	$(VENV)/bin/pip install --quiet -c constraints.txt -e ".[book,test,bench,ray]"
@@ -55,16 +55,18 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 # dependencies pinned alike) and pytest; the sweep trains the authors' setting with this interpreter.
 setup-authors: $(AUTHORS_VENV)/.installed
 
-$(AUTHORS_VENV)/.installed: pyproject.toml constraints-authors.txt
+$(AUTHORS_VENV)/.installed: pyproject.toml constraints-authors.txt | system-deps
 	$(PYTHON) -m venv $(AUTHORS_VENV)
 	$(AUTHORS_VENV)/bin/pip install --quiet --upgrade pip
 	$(AUTHORS_VENV)/bin/pip install --quiet -r constraints-authors.txt
 	$(AUTHORS_VENV)/bin/pip install --quiet --no-deps -e .
 	touch $@
 
-# Debian packages: MathJax served from the build (math renders offline) and MuJoCo's CPU renderer.
+# Debian packages: venv for the environments, MathJax served from the build (math renders offline)
+# and MuJoCo's CPU renderer.
 system-deps:
 	@missing=""; \
+	$(PYTHON) -c "import ensurepip" 2>/dev/null || missing="$$missing python3-venv"; \
 	[ -f $(MATHJAX)/MathJax.js ] || missing="$$missing libjs-mathjax"; \
 	[ -e /usr/lib/x86_64-linux-gnu/libOSMesa.so.8 ] || [ -e /usr/lib/aarch64-linux-gnu/libOSMesa.so.8 ] || missing="$$missing libosmesa6 libegl1 libgl1-mesa-dri"; \
 	if [ -n "$$missing" ]; then \
@@ -133,8 +135,8 @@ book/%.ipynb: book/chapters/%.md $(PACKAGE) $(wildcard data/runs/*/result.json)
 	@rm -f $@.src.ipynb
 
 # The study's page reads the committed prefix of unfinished runs too, and every results page
-# says how far each unfinished run has logged (report.page_note; chapter 10's table of runs).
-$(addprefix book/,$(addsuffix .ipynb,03_eecl 06_comparison 04_paper_vs_code 15_reproducing 07_claims $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
+# says how far each unfinished run has logged (report.page_note; the claims page's table of runs).
+$(addprefix book/,$(addsuffix .ipynb,06_comparison 04_paper_vs_code 15_reproducing 07_claims $(ABLATIONS))): $(wildcard data/runs/*/evals.csv)
 # The paper's-setting page reads its own store, finished runs and unfinished ones alike; the
 # intro's answer reads both stores, and the study's post-hoc rows and mechanism figure the final
 # policies' evaluations and the mechanism replays.
@@ -162,17 +164,17 @@ endif
 sweep: setup
 	$(PY) -m eecl_lite.experiments $(PROFILE) $(if $(filter 1,$(RESTART)),--restart)
 
-status:
+status: setup
 	@$(PY) -m eecl_lite.experiments $(PROFILE) --status
 
 # The paper's own setting (robosuite 1.4.0): its runs train under $(AUTHORS_PY), one process each.
 sweep-paper: setup setup-authors
 	$(PY) -m eecl_lite.paper_setting paper $(if $(filter 1,$(RESTART)),--restart)
 
-status-paper:
+status-paper: setup
 	@$(PY) -m eecl_lite.paper_setting paper --status
 
-pause-paper:
+pause-paper: setup
 	$(PY) -m eecl_lite.paper_setting paper --pause
 
 # The study's mechanism figure: TD3, TD3+EECL and decay-only, seeds 0-2, replayed to 100k with the
@@ -191,7 +193,7 @@ final-eval: setup setup-authors
 	$(PY) -m eecl_lite.final_eval data/runs
 	$(AUTHORS_PY) -m eecl_lite.final_eval data/authors --min-steps 300000
 
-pause:
+pause: setup
 	$(PY) -m eecl_lite.experiments $(PROFILE) --pause
 
 # -- measurements ---------------------------------------------------------------------

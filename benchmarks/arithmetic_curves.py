@@ -4,7 +4,7 @@ side by side.
 
 Pendulum-v1 with the paper's TD3 (400-300 networks, batch 128, 1000 random warm-up steps), 15,000
 steps, 10 evaluation episodes every 1,000 steps, seeds 0-2. The runs live in the ``data/arithmetic``
-store like any other (resumable, committed); chapter 9 draws them. This is a learning check, not a
+store like any other (resumable, committed); the performance chapter (14) draws them. This is a learning check, not a
 timing: the speed of each path is measured in ``throughput.py`` and ``update_time.py``.
 
 Then short Lift pairs: TD3 seed 0 with the study's configuration and each opt-in, 50,000 steps.

@@ -1,6 +1,6 @@
 """What robosuite's default ``hard_reset=True`` costs on Lift, against the ``hard_reset=False`` this book uses.
 
-The authors' code (chapter 8, row 17) keeps robosuite's default, which rebuilds the MuJoCo model
+The authors' code (chapter 4, row 17) keeps robosuite's default, which rebuilds the MuJoCo model
 at every reset. Two unmodified robosuite Lift environments with the study's settings (Panda,
 OSC_POSE, dense reward, 20 Hz, no renderer, the same construction seed) differ only in that flag.
 Each round times a batch of resets of each, in alternating order so drift on a shared machine hits

@@ -2,7 +2,7 @@
 
 ``table()`` reads ``benchmarks/results`` and returns one row per target: what was measured and
 whether it meets the target (None where the figure is only reported). ``make bench`` prints it
-after the benchmarks; chapter 9 shows the same table.
+after the benchmarks; the performance chapter (book/chapters/14_performance.md) shows the same table.
 
     python benchmarks/targets.py
 """
@@ -27,7 +27,7 @@ def _read(results: Path, name: str) -> pd.DataFrame | dict | None:
 def late_measurements(results: Path = RESULTS) -> list[dict]:
     """The late-training measurements (``late_training.json``), one per CPU type; none without
     the file. A file from before it kept one per CPU type holds a single measurement, and is
-    read as that one: the one place that rule lives (the script, the table, chapter 9)."""
+    read as that one: the one place that rule lives (the script, the table, the performance chapter)."""
     data = _read(results, "late_training.json")
     return [] if data is None else data.get("measurements", [data])
 

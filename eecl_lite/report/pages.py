@@ -267,7 +267,7 @@ def page_note(configs: Sequence[Any], store: Any, profile: str, provenance: bool
     if waiting := sum(step == 0 for _, step in unfinished):
         text += f" {waiting} with no evaluation past step 0 yet (most not started)."
     cpus = Counter(cpu for c in configs if (cpu := trained_on(c, store)))
-    if cpus and provenance:  # bit-reproducible on the CPU type that trained them (chapter 14)
+    if cpus and provenance:  # bit-reproducible on the CPU type that trained them (chapter 15)
         text += " Trained on " + "; ".join(f"{cpu} ({n} run{'s' if n > 1 else ''})" for cpu, n in cpus.most_common()) + "."
     if not profile.startswith(("study", "paper")):
         text += " No agent learns Lift at this scale; the book's results are the study's (the chapter 'The paper's claims tested')."
