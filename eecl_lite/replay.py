@@ -43,11 +43,16 @@ MECHANISM_RUNS = ("Lift-td3-s0-8a89e4d881", "Lift-eecl-s0-769db9b5e9", "Lift-dec
 def replay_config(run_dir: str | Path, until: int, mechanism_at: Sequence[int] = MECHANISM_STEPS) -> RunConfig:
     """The committed run's config with budget ``until`` and the mechanism logs at ``mechanism_at``.
 
-    :raises ConfigError: ``until`` exceeds the run's budget, or a mechanism step is not an evaluation step.
+    :raises ConfigError: ``until`` exceeds the run's budget or is not one of its evaluation steps,
+        or a mechanism step is not an evaluation step.
     """
     config = RunConfig.from_dict(json.loads((Path(run_dir) / rf.CONFIG).read_text())["config"])
     if not 0 < until <= config.total_steps:
         raise ConfigError(f"until: a replay of {Path(run_dir).name} ends within its budget of {config.total_steps:,} steps, not at {until:,}")
+    if not config.evaluates_at(until):
+        # the replay evaluates at its own last step; the log has no row there to compare it with
+        raise ConfigError(f"until: a replay of {Path(run_dir).name} ends at one of its evaluation steps (every {config.eval_every:,}"
+                          f"{f', and every {config.early_eval_every:,} to {config.early_eval_until:,}' if config.early_eval_every else ''}), not at {until:,}")  # fmt: skip
     return config.replace(total_steps=until, mechanism_at=tuple(s for s in mechanism_at if s <= until))
 
 

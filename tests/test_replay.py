@@ -27,6 +27,10 @@ def test_a_replayed_prefix_matches_the_committed_run_and_adds_the_mechanism_logs
     assert not prefix_matches(folder, committed, 400)  # a different number is caught
     with pytest.raises(ConfigError, match="within its budget"):
         replay(committed, 1000, tmp_path / "replays")
+    before = sorted(p.name for p in (tmp_path / "replays").iterdir())
+    with pytest.raises(ConfigError, match=r"ends at one of its evaluation steps \(every 200\), not at 300"):
+        replay(committed, 300, tmp_path / "replays")  # it would evaluate at 300, where the log has no row
+    assert sorted(p.name for p in (tmp_path / "replays").iterdir()) == before  # nothing half-written
 
 
 def test_the_mechanism_replays_are_the_studys_td3_eecl_and_decay_only_seeds_0_to_2():
