@@ -116,8 +116,8 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
     """The post-hoc analyses of issue 42 on every finished seed pair at the headline budget, each
     labelled as not pre-registered: the late-window mean, the final policy on 100 fixed initial
     states (where ``final_eval.csv`` exists for every pair), the area under the curve (mean over
-    evaluations after step 0), steps to a return of 100 (censored at the budget) and the return at
-    100k. Each row: the paired t interval (``compare``; as text, and as ``low`` and ``high``), the
+    evaluations after step 0), steps to a return of 100 (censored at the budget) and, where the
+    runs evaluate there, the return at 100k. Each row: the paired t interval (``compare``; as text, and as ``low`` and ``high``), the
     exact sign test, Holm across the rows."""
     from pathlib import Path
 
@@ -134,8 +134,9 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
         f"late-window mean ({budget - 4 * pairs['td3'][0].eval_every:,}-{budget:,})": lambda c: late[c.run_id()],
         "mean over the evaluations after step 0 (the plan's area; early evaluations are denser)": lambda c: of(c).query("step > 0")["return_mean"].mean(),
         f"steps to a return of {LEVEL:g} (censored at {budget:,})": lambda c: np.nan_to_num(steps_to(of(c), LEVEL), nan=budget),
-        "return at 100k": lambda c: of(c).set_index("step")["return_mean"].get(100_000, np.nan),
     }  # fmt: skip
+    if budget >= 100_000 and pairs["td3"][0].evaluates_at(100_000):  # a profile with a shorter budget has no such row
+        metrics["return at 100k"] = lambda c: of(c).set_index("step")["return_mean"][100_000]
     final = [Path(store) / c.run_id() / rf.FINAL_EVAL for m in pairs for c in pairs[m]]
     if all(f.exists() for f in final):
         metrics["final policy on 100 fixed initial states"] = lambda c: pd.read_csv(Path(store) / c.run_id() / rf.FINAL_EVAL)["return"].mean()

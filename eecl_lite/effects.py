@@ -121,7 +121,7 @@ def _paper_setting(profile: str) -> list[Effect]:
 def effects(profile: str = "study", paper_profile: str = "paper", store: str | os.PathLike[str] | None = None) -> pd.DataFrame:
     """Every effect as a row (``Effect``'s fields plus the scaled ``x``, ``x_low``, ``x_high``)."""
     store = STORES[profile] if store is None else store
-    rows = _primary(profile, store) + (_post_hoc(profile, store) if profile == "study" else []) + _controls(profile, store)
+    rows = _primary(profile, store) + _post_hoc(profile, store) + _controls(profile, store)
     rows += _ablations(profile, store)
     rows += _paper_setting(paper_profile)
     shown = [e for e in rows if np.isfinite(e.reference) and e.reference and np.isfinite(e.estimate)]  # a scale and a point to draw
