@@ -117,8 +117,8 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
     labelled as not pre-registered: the late-window mean, the final policy on 100 fixed initial
     states (where ``final_eval.csv`` exists for every pair), the area under the curve (mean over
     evaluations after step 0), steps to a return of 100 (censored at the budget) and, where the
-    runs evaluate there, the return at 100k. Each row: the paired t interval (``compare``; as text, and as ``low`` and ``high``), the
-    exact sign test, Holm across the rows."""
+    runs evaluate there, the return at 100k. Each row: the paired t interval (``compare``; as
+    text, and as ``low`` and ``high``), the exact sign test, Holm across the rows."""
     from pathlib import Path
 
     from eecl_lite.seed_statistics import holm

@@ -49,7 +49,7 @@ def replay_config(run_dir: str | Path, until: int, mechanism_at: Sequence[int] =
     config = RunConfig.from_dict(json.loads((Path(run_dir) / rf.CONFIG).read_text())["config"])
     if not 0 < until <= config.total_steps:
         raise ConfigError(f"until: a replay of {Path(run_dir).name} ends within its budget of {config.total_steps:,} steps, not at {until:,}")
-    if not config.evaluates_at(until):
+    if not (config.evaluates_at(until) or until == config.total_steps):
         # the replay evaluates at its own last step; the log has no row there to compare it with
         raise ConfigError(f"until: a replay of {Path(run_dir).name} ends at one of its evaluation steps (every {config.eval_every:,}"
                           f"{f', and every {config.early_eval_every:,} to {config.early_eval_until:,}' if config.early_eval_every else ''}), not at {until:,}")  # fmt: skip
