@@ -468,8 +468,18 @@ def test_the_primary_comparison_refuses_two_runs_of_a_method_on_one_seed():
     from eecl_lite.report import primary_comparison
 
     twice = pd.concat([_evals({"td3": {0: 1.0, 1: 2.0}, "eecl": {0: 1.0, 1: 2.0}}), _evals({"td3": {0: 5.0}})])
-    with pytest.raises(ValueError, match="more than one run of a method per seed at step 500"):
+    with pytest.raises(ValueError, match=r"primary_comparison at step 500: more than one run of a method per seed \(td3\)"):
         primary_comparison(twice, 500)
+
+
+def test_pairing_by_seed_refuses_two_runs_of_one_kind_on_one_seed_and_names_the_kind():
+    from eecl_lite.report import scores_by_seed
+
+    at = pd.DataFrame({"kind": ["td3", "td3", "eecl", "eecl"], "seed": [0, 1, 0, 0], "return_mean": [1.0, 2.0, 3.0, 4.0]})
+    with pytest.raises(ValueError, match=r"secondary_family: more than one run of a method per seed \(eecl\)"):
+        scores_by_seed(at, "kind", "secondary_family")
+    by = scores_by_seed(at.iloc[:3], "kind", "secondary_family")
+    assert by["td3"].to_dict() == {0: 1.0, 1: 2.0} and by["eecl"].to_dict() == {0: 3.0}
 
 
 def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):
@@ -581,6 +591,18 @@ def test_curves_draw_each_seed_and_say_how_many_each_mean_has():
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["TD3 (2 seeds, mean)", "EECL (1 seed)"]
     assert len(ax.lines) == 2 + 1 + 1  # TD3's two seeds and their mean; EECL's one seed is its own line
     assert ax.lines[2].get_ydata().tolist() == [0.0, 3.0]
+
+
+def test_overlaid_curves_say_how_many_seeds_each_iqm_has_where_a_run_is_still_training():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from eecl_lite.report import plot_overlaid
+
+    evals = pd.DataFrame({"arm": ["A"] * 5 + ["B"] * 4, "seed": [0, 0, 1, 1, 2, 0, 0, 1, 1],
+                          "step": [0, 10, 0, 10, 0, 0, 10, 0, 10], "return_mean": [0.0, 2.0, 0.0, 4.0, 1.0, 1.0, 1.0, 3.0, 3.0]})
+    ax = plot_overlaid(evals, "arm", {"A": "C0", "B": "C1"})
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["A: IQM of 2-3 seeds", "B: IQM of 2 seeds"]
 
 
 def test_every_kind_of_run_has_its_own_colour():

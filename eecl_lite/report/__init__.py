@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from eecl_lite.report.comparisons import (CLAIM, DIRECTION, EXTENSION_WHAT, NOVEL_EVERYWHERE, PRIMARY_PAIRS, PrimaryComparison, Verdict, compare,
                                           extension_comparison, few_pairs_caution, holm_family, interval_side, paired_t_p, paired_verdict,
-                                          primary_comparison, verdict)
+                                          primary_comparison, scores_by_seed, verdict)
 from eecl_lite.report.figures import (COLORS, KNOB_SYMBOLS, LABELS, knob_text, plot_curves, plot_knob, plot_mechanism, plot_overlaid,
                                       plot_paired_differences, run_color, run_kind, run_label)
 from eecl_lite.report.metrics import (BONUS_COLUMNS, HELD_STEPS, SAC_ANCHOR, bonus_paid_by, bonus_per_run, bonus_use, common_steps, held_success,
@@ -34,7 +34,7 @@ __all__ = [
     "seeds_needed", "holm", "HELD_STEPS", "SAC_ANCHOR", "held_success", "per_run", "steps_to", "step_weighted_mean", "novel_per_window",
     "novel_rate", "BONUS_COLUMNS", "bonus_paid_by", "bonus_per_run", "bonus_use", "common_steps", "summary_table", "mechanism_summary", "compare", "verdict",
     "interval_side", "paired_verdict", "paired_t_p", "few_pairs_caution", "NOVEL_EVERYWHERE", "PRIMARY_PAIRS", "CLAIM", "Verdict",
-    "DIRECTION", "PrimaryComparison", "primary_comparison", "EXTENSION_WHAT", "extension_comparison", "holm_family", "plot_curves",
+    "DIRECTION", "PrimaryComparison", "primary_comparison", "scores_by_seed", "EXTENSION_WHAT", "extension_comparison", "holm_family", "plot_curves",
     "plot_overlaid", "plot_paired_differences", "plot_mechanism", "plot_knob", "LABELS", "COLORS", "run_kind", "run_color", "KNOB_SYMBOLS",
     "knob_text", "run_label", "REPLAY_EVERY", "replay_median_episode", "replay_match", "show_replay", "source", "KnobStudy", "knob_runs",
     "knob_study", "ablation_family", "tests_text", "secondary_family", "page_note"

@@ -19,7 +19,7 @@ from eecl_lite.seed_statistics import holm, iqm, min_detectable_effect, paired_m
 
 __all__ = [
     "compare", "verdict", "interval_side", "paired_verdict", "paired_t_p", "few_pairs_caution", "NOVEL_EVERYWHERE", "PRIMARY_PAIRS", "CLAIM",
-    "Verdict", "DIRECTION", "PrimaryComparison", "primary_comparison", "EXTENSION_WHAT", "extension_comparison", "holm_family"
+    "Verdict", "DIRECTION", "PrimaryComparison", "primary_comparison", "scores_by_seed", "EXTENSION_WHAT", "extension_comparison", "holm_family"
 ]  # fmt: skip
 
 
@@ -246,14 +246,23 @@ class PrimaryComparison:
         return text
 
 
+def scores_by_seed(at: pd.DataFrame, column: str, where: str) -> dict[Any, pd.Series]:
+    """Each ``column`` value's ``return_mean`` indexed by seed, for pairing by seed. Two runs of
+    one value on one seed would pair twice (or pick one silently), so they are refused by name."""
+    by = {k: g.set_index("seed")["return_mean"] for k, g in at.groupby(column)}
+    twice = sorted(str(k) for k, v in by.items() if v.index.has_duplicates)
+    if twice:
+        raise ValueError(f"{where}: more than one run of a method per seed ({', '.join(twice)})")
+    return by
+
+
 def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | None:
     """The plan's primary comparison at ``budget`` from evaluation rows of TD3 and TD3+EECL runs
     (columns ``method``, ``seed``, ``step``, ``return_mean``), on the seeds where both methods
     have an evaluation there; None when fewer than two seeds do (nothing to pair)."""
     at = evals[(evals["step"] == budget) & np.isfinite(evals["return_mean"])]  # a missing score pairs with nothing
-    by = {m: at[at["method"] == m].set_index("seed")["return_mean"] for m in ("td3", "eecl")}
-    if by["td3"].index.has_duplicates or by["eecl"].index.has_duplicates:
-        raise ValueError(f"primary_comparison: more than one run of a method per seed at step {budget:,}")
+    by = scores_by_seed(at[at["method"].isin(("td3", "eecl"))], "method", f"primary_comparison at step {budget:,}")
+    by = {m: by.get(m, pd.Series(dtype=float)) for m in ("td3", "eecl")}
     seeds = tuple(sorted(set(by["td3"].index) & set(by["eecl"].index)))
     if len(seeds) < 2:
         return None

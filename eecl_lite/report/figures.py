@@ -73,7 +73,9 @@ def plot_overlaid(evals: pd.DataFrame, hue: str, palette: dict[str, Any], hue_or
         band = np.array([seed_statistics.trimmed_interval(v.to_numpy()) for _, v in by_step])
         band[~np.isfinite(band)] = np.nan  # one seed has no interval: no band there
         ax.fill_between(centre.index, band[:, 0], band[:, 1], color=palette[value], alpha=0.18, lw=0)  # may run off the axes: it is that wide
-        ax.plot(centre.index, centre.values, color=palette[value], lw=2.2, label=f"{value}: IQM of {mine['seed'].nunique()} seeds")
+        seeds = by_step.size()  # a run still training has fewer evaluations: the count can differ by step
+        count = f"{seeds.min()}" if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
+        ax.plot(centre.index, centre.values, color=palette[value], lw=2.2, label=f"{value}: IQM of {count} seeds")
     if anchor:
         shown = {s: v for s, v in anchor.items() if s <= evals["step"].max()}
         if shown:

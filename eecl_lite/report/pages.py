@@ -18,7 +18,7 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import EECLConfig
 from eecl_lite.experiments import (HEADLINE_GROUPS, SELECTIVE_EPS_STD, STORES, STUDY_GRIDS, ablation, budget, comparison, current_study_runs,
                                    defined_runs, headline_budget, is_study, study_ablation)
-from eecl_lite.report.comparisons import compare, holm_family, verdict
+from eecl_lite.report.comparisons import compare, holm_family, scores_by_seed, verdict
 from eecl_lite.report.figures import KNOB_SYMBOLS, knob_text, run_kind, run_label
 from eecl_lite.report.metrics import per_run, summary_table
 from eecl_lite.seed_statistics import holm
@@ -229,7 +229,7 @@ def secondary_family(profile: str, store: Any = None) -> pd.DataFrame:
     if ready:
         at = load_evals(ready, store, partial=True).query("step == @budget")
         kinds = {c.run_id(): run_kind(c) for c in ready}
-        by = {k: g.set_index("seed")["return_mean"] for k, g in at.assign(kind=at["run_id"].map(kinds)).groupby("kind")}
+        by = scores_by_seed(at.assign(kind=at["run_id"].map(kinds)), "kind", f"secondary_family at step {budget:,}")
     pairs = {"TD3+EECL (b) against decay-only (a)": ("decay-only", "eecl"),
              f"EECL on standardised states, ε = {SELECTIVE_EPS_STD} (b), against TD3 (a)": ("td3", "eecl-std"),
              "the authors' code (b) against the paper's EECL (a)": ("eecl", "eecl-authors-code")}  # fmt: skip
