@@ -165,12 +165,14 @@ def plot_knob(runs: pd.DataFrame, knob: str, metric: str = "final", ax=None, bas
 LABELS = {m.name: m.label for m in method_registry.registered()}  # each method's own (eecl_lite/methods)
 
 
-#: One colour per kind of run on every page (``run_kind``): five of seaborn's colorblind palette;
+#: One colour per kind of run on every page (``run_kind``): six of seaborn's colorblind palette;
 #: the authors' code is its grey, far from the paper's orange that it sits beside in chapter 4.
+#: The exploratory page's two arms take Paul Tol's wine and indigo: the palette's vermillion and
+#: brown read as the paper's orange when the four arms share one panel.
 COLORS = {"td3": "#0173b2", "eecl": "#de8f05", "decay-only": "#029e73", "eecl-std": "#cc78bc", "eecl-authors-code": "#949494",
           "td3-authors": "#56b4e9",  # the authors' TD3 (the paper's own setting): TD3's hue, lighter
-          "rnd": "#d55e00",  # TD3+RND: the palette's vermillion
-          "td3-noise": "#ca9161"}  # TD3 with more exploration noise (the exploratory page): the palette's brown
+          "rnd": "#882255",  # TD3+RND: wine
+          "td3-noise": "#332288"}  # TD3 with more exploration noise: indigo, darker than TD3's blue
 
 
 def run_kind(config: Any) -> str:
