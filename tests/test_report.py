@@ -480,6 +480,8 @@ def test_pairing_by_seed_refuses_two_runs_of_one_kind_on_one_seed_and_names_the_
         scores_by_seed(at, "kind", "secondary_family")
     by = scores_by_seed(at.iloc[:3], "kind", "secondary_family")
     assert by["td3"].to_dict() == {0: 1.0, 1: 2.0} and by["eecl"].to_dict() == {0: 3.0}
+    final = scores_by_seed(at.iloc[:3].assign(final=[5.0, 6.0, 7.0]), "kind", "chapter 4", score="final")
+    assert final["td3"].to_dict() == {0: 5.0, 1: 6.0} and final["eecl"].to_dict() == {0: 7.0}
 
 
 def test_a_results_page_names_the_cpu_types_that_trained_its_runs(tmp_path):

@@ -246,10 +246,10 @@ class PrimaryComparison:
         return text
 
 
-def scores_by_seed(at: pd.DataFrame, column: str, where: str) -> dict[Any, pd.Series]:
-    """Each ``column`` value's ``return_mean`` indexed by seed, for pairing by seed. Two runs of
-    one value on one seed would pair twice (or pick one silently), so they are refused by name."""
-    by = {k: g.set_index("seed")["return_mean"] for k, g in at.groupby(column)}
+def scores_by_seed(at: pd.DataFrame, column: str, where: str, score: str = "return_mean") -> dict[Any, pd.Series]:
+    """Each ``column`` value's ``score`` indexed by seed, for pairing by seed. Two runs of one
+    value on one seed would pair twice (or pick one silently), so they are refused by name."""
+    by = {k: g.set_index("seed")[score] for k, g in at.groupby(column)}
     twice = sorted(str(k) for k, v in by.items() if v.index.has_duplicates)
     if twice:
         raise ValueError(f"{where}: more than one run of a method per seed ({', '.join(twice)})")

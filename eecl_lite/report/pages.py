@@ -175,9 +175,9 @@ def ablation_family(profile: str, store: Any = None, defined: Sequence[tuple[str
     for knob, grid in STUDY_GRIDS.items():
         eecl, _ = study_ablation(knob, profile, store, runs)
         at = _logged(load_evals, eecl, store)
-        at = at[at["step"] == steps].set_index("seed")
         paper = getattr(EECLConfig(), knob)
-        score = {v: at.loc[at[knob] == v, "return_mean"] for v in grid}
+        by = scores_by_seed(at[at["step"] == steps], knob, f"ablation_family ({knob}) at step {steps:,}")
+        score = {v: by.get(v, pd.Series(dtype=float)) for v in grid}
         for v in grid:
             if v == paper:
                 continue
