@@ -31,7 +31,7 @@ from eecl_lite.report import HELD_STEPS, held_success, novel_rate, primary_compa
 from eecl_lite.seed_statistics import compare, upper_bound, verdicts
 from eecl_lite.store import is_done, load_episodes, load_eval_episodes, load_evals
 
-__all__ = ["Answer", "study_answer", "answer_table", "post_hoc", "finished_pairs", "sign_test", "LEVEL", "main"]
+__all__ = ["Answer", "study_answer", "answer_table", "mechanism_sentence", "post_hoc", "finished_pairs", "sign_test", "LEVEL", "main"]
 
 #: The study's convergence level (book/05_plan.md: steps to a mean evaluation return of 100).
 LEVEL = 100.0
@@ -169,6 +169,28 @@ def _paper_answer(profile: str) -> dict[str, str]:
         rows[claim] = f"**{s.word}**: {s.comparison.estimate:+,.1f} [{s.comparison.low:+,.1f}, {s.comparison.high:+,.1f}]" if s else "not computable"
     rows["held success"] = "see the page"
     return rows
+
+
+def mechanism_sentence(until: int = 100_000, **where: object) -> str:
+    """What the mechanism replays (``replay.mechanism_logs``; ``where`` passes its ``store``,
+    ``runs`` and ``source``) show of the critics at ``until`` steps, in one sentence: per method,
+    the critics' mean Q at the probe states against the discounted return that followed and on
+    how many seeds Q stood above it. Descriptive, and said only once every replay has reached
+    ``until``; before that, how many have."""
+    from eecl_lite.replay import mechanism_logs
+    from eecl_lite.report import LABELS, mechanism_summary
+
+    q, dead, replays = mechanism_logs(until=until, **where)
+    done = int((replays["logged to"] >= until).sum()) if len(replays) else 0
+    if not len(q) or done < len(replays):
+        return f"The mechanism replays are running: {done} of {len(replays)} have reached {until:,} steps."
+    mech = mechanism_summary(q, dead)
+    at = mech[mech["step"] == until].set_index("method")
+    order = [m for m in ("td3", "eecl", "decay-only") if m in at.index] + [m for m in at.index if m not in ("td3", "eecl", "decay-only")]
+    said = "; ".join(f"{LABELS[m]} {at.at[m, 'q']:.1f} against {at.at[m, 'mc_return']:.1f} "
+                     f"(above it on {int(at.at[m, 'q_above'])} of {int(at.at[m, 'seeds'])} seeds)" for m in order)  # fmt: skip
+    return (f"At {until:,} steps the critics' mean Q at the probe states, against the discounted return that followed: {said}. "
+            f"Replays of {replays['seed'].nunique()} seeds: this describes, it tests nothing.")
 
 
 def answer_table(study_profile: str = "study", paper_profile: str = "paper") -> tuple[pd.DataFrame, Answer | None]:

@@ -3,7 +3,7 @@
 import re
 from pathlib import Path
 
-from eecl_lite.answer import answer_table
+from eecl_lite.answer import answer_table, mechanism_sentence
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
@@ -24,3 +24,18 @@ def test_the_readme_states_the_answer_the_committed_logs_give():
             assert n.lstrip("+") in section, f"{claim}: the README lacks {n} ({cell})"
     registered = re.findall(r"[-+]?\d+\.\d", study.registered)  # the plan's registered verdict: estimate and interval
     assert registered and all(n in section for n in registered), study.registered
+
+
+def test_the_readme_states_what_the_mechanism_replays_show_of_the_critics():
+    said = mechanism_sentence()
+    assert "running" not in said, said  # the committed replays have all reached 100,000 steps
+    text = README.read_text()
+    section = text[text.index("## The answer so far"):text.index("## Two commands")]
+    methods = re.findall(r"(\d+\.\d) against (\d+\.\d) \(above it on (\d) of (\d) seeds\)", said)
+    assert len(methods) == 3, said  # TD3, TD3+EECL and the decay-only control
+    for q, ret, above, seeds in methods:
+        assert f"{q} against {ret}" in section.replace("\n", " ") and f"{above} of {seeds}" in section, (q, ret, said)
+
+
+def test_the_mechanism_sentence_says_how_many_replays_have_reached_the_step_until_all_have(tmp_path):
+    assert mechanism_sentence(store=tmp_path) == "The mechanism replays are running: 0 of 9 have reached 100,000 steps."
