@@ -155,19 +155,21 @@ def post_hoc(store: str | os.PathLike[str] | None = None, profile: str = "study"
 
 def _paper_answer(profile: str) -> dict[str, str]:
     table = paper_setting.scores(profile)
-    primary = table[table["group"] == "primary"]
     family = paper_setting.primary_family(table, profile)
     if family is None:
-        state = f"running: {int(primary['finished'].sum())} of {len(primary)} primary runs finished"
-        return dict.fromkeys([*WORDS, "held success"], state)
+        state = paper_setting.primary_state(table) or "fewer than two primary pairs have a late-window score"
+        return dict.fromkeys([*WORDS, "held success"], f"running: {state}")
     v, sec = family["primary"], family["secondary"]
     c = v.comparison
-    rows = {"higher return": f"**{v.word}**: {c.estimate:+.1f} [{c.low:.1f}, {c.high:.1f}]; at most {family['bound']:.1f} (one-sided 95%)"}
+    gate = paper_setting.learning_gate(profile, paper_setting.STORES[profile]).wording(paper_setting.PROFILES[profile].primary_steps)
+    rows = {"higher return": (f"**{v.word}**: {c.estimate:+.1f} [{c.low:.1f}, {c.high:.1f}] late-window return "
+                              f"({family['pairs']} pairs); at most {family['bound']:.1f} (one-sided 95%); {gate}")}
+    waiting = "waiting for the whole secondary family (" + "; ".join(family["secondary_missing"]) + ")"
     for claim, name in (("faster convergence", f"steps to a return of {paper_setting.LEVEL:g}"),
                         ("more exploration", "novel states per 10k steps (first 100k, ε = 0.1)")):  # fmt: skip
         s = sec.get(name)
-        rows[claim] = f"**{s.word}**: {s.comparison.estimate:+,.1f} [{s.comparison.low:+,.1f}, {s.comparison.high:+,.1f}]" if s else "not computable"
-    rows["held success"] = "see the page"
+        rows[claim] = f"**{s.word}**: {s.comparison.estimate:+,.1f} [{s.comparison.low:+,.1f}, {s.comparison.high:+,.1f}] {name}" if s else waiting
+    rows["held success"] = "not in this setting's plan"
     return rows
 
 

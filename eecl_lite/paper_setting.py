@@ -39,9 +39,9 @@ from eecl_lite import run_folder as rf
 from eecl_lite.config import AUTHORS_TD3, RunConfig
 from eecl_lite.tasks.lift_authors import FIELDS as AUTHORS_SETTING
 from eecl_lite.seed_statistics import Comparison, compare, upper_bound, verdicts
-from eecl_lite.store import is_done, load_episodes, load_evals, progress
+from eecl_lite.store import is_done, is_failed, load_episodes, load_evals, progress
 
-__all__ = ["scores", "arm_of", "primary_family", "authors_code_comparisons", "LEVEL", "PROFILES", "STORES", "PaperProfile", "base_config", "runs", "arm", "ARMS", "late_window", "late_window_steps", "Gate",
+__all__ = ["scores", "arm_of", "primary_family", "primary_state", "authors_code_comparisons", "LEVEL", "PROFILES", "STORES", "PaperProfile", "base_config", "runs", "arm", "ARMS", "late_window", "late_window_steps", "Gate",
            "learning_gate", "PRIMARY_STEPS", "AUTHORS_CODE_STEPS", "LITERAL_STEPS", "MECHANISM_STEPS", "GATE_RETURN", "main"]
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -146,7 +146,11 @@ def runs(profile: str = "paper") -> list[tuple[str, RunConfig]]:
 
 
 def late_window_steps(total_steps: int, eval_every: int, n: int = LATE_EVALS) -> list[int]:
-    """The evaluation steps of the late window: the ``n`` ending at the budget (420k-500k of 500k)."""
+    """The evaluation steps of the late window: the ``n`` ending at the budget (420k-500k of 500k).
+    A budget too short for ``n`` evaluations ``eval_every`` apart has no late window."""
+    first = total_steps - (n - 1) * eval_every
+    if first < 0:
+        raise ValueError(f"a budget of {total_steps:,} steps has no late window of {n} evaluations {eval_every:,} apart")
     return [total_steps - k * eval_every for k in range(n - 1, -1, -1)]
 
 
@@ -160,6 +164,8 @@ def late_window(config: RunConfig, store: str | os.PathLike[str], end: int | Non
         return None
     by_step = dict(zip(evals["step"].astype(int), evals["return_mean"].astype(float)))
     window = late_window_steps(end, config.eval_every)
+    if not all(config.evaluates_at(s) for s in window):  # the early schedule's steps are not 20k apart
+        raise ValueError(f"{config.run_id()}: the late window ending at {end:,} ({window}) is not on its evaluation schedule")
     if any(s not in by_step for s in window):
         return None
     return float(np.mean([by_step[s] for s in window]))
@@ -174,13 +180,25 @@ class Gate:
 
     @property
     def verdict(self) -> str:
+        """"waiting" until both seeds' windows are logged, then "passed" or "failed"."""
         if any(v is None for v in self.returns.values()):
             return "waiting"
         return "passed" if all(v >= self.bar for v in self.returns.values()) else "failed"  # type: ignore[operator]
 
     def sentence(self) -> str:
+        """The gate and TD3's numbers, as ``--gate`` prints them."""
         shown = ", ".join(f"seed {s}: {'not yet' if v is None else f'{v:.1f}'}" for s, v in self.returns.items())
         return f"Learning gate (TD3 only, late-window mean, each seed at least {self.bar:g}): {self.verdict} ({shown})"
+
+    def wording(self, budget: int) -> str:
+        """How the verdict is read, as the plan words it for each outcome of the gate (it decides
+        nothing else)."""
+        if self.verdict == "passed":
+            return f"TD3 passed the learning gate, so this says whether EECL changes what a learning TD3 reaches in {budget:,} steps"
+        if self.verdict == "failed":
+            return (f"TD3 itself did not reach the learning gate's bar (a late-window mean of {self.bar:g} on seeds "
+                    f"{' and '.join(map(str, self.returns))}) in {budget:,} steps, so this compares two weak learners")
+        return "the learning gate is not decided yet"
 
 
 def learning_gate(profile: str, store: str | os.PathLike[str]) -> Gate:
@@ -211,7 +229,8 @@ def _steps_to(evals: pd.DataFrame, level: float, budget: int) -> float:
 def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) -> pd.DataFrame:
     """One row per planned run, with every score the plan names that its logs hold so far.
 
-    Columns: ``group``, ``arm``, ``seed``, ``run_id``, ``total_steps``, ``finished``, ``step``
+    Columns: ``group``, ``arm``, ``seed``, ``run_id``, ``total_steps``, ``finished``, ``failed``
+    (it stopped on an error: ``--retry-failed``), ``step``
     (its last evaluation), ``at_5k`` (the literal budget's return), ``late_window``, ``final``
     (the return at the budget), ``steps_to`` (to ``LEVEL``, censored at the budget),
     ``novel_per_10k`` (probe at ε = 0.1 over the first 100,000 steps) and ``final_eval`` (the
@@ -221,7 +240,7 @@ def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) 
     rows = []
     for group, c in runs(profile):
         row: dict[str, object] = {"group": group, "arm": arm_of(c), "seed": c.seed, "run_id": c.run_id(), "total_steps": c.total_steps,
-                                  "finished": is_done(c, store), "step": progress(c, store)}  # fmt: skip
+                                  "finished": is_done(c, store), "failed": is_failed(c, store), "step": progress(c, store)}  # fmt: skip
         try:
             ev = load_evals([c], store, partial=True)
         except FileNotFoundError:
@@ -230,31 +249,41 @@ def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) 
         if ev is not None and len(ev):
             by_step = dict(zip(ev["step"].astype(int), ev["return_mean"].astype(float)))
             row["at_5k"] = by_step.get(p.literal_steps, np.nan)
-            window = late_window(c, store) if done else None
+            window = late_window(c, store) if done and group != "literal" else None  # 5,000 steps have no late window
             row["late_window"] = np.nan if window is None else window
             row["final"] = by_step.get(c.total_steps, np.nan)
             row["steps_to"] = _steps_to(ev, LEVEL, c.total_steps) if done else np.nan
             reach = min(100_000, c.total_steps)
             if done:  # the episodes log is written only at checkpoints, so an unfinished run's may lag its evaluations
                 episodes = load_episodes([c], store, partial=True)
-                first = episodes[episodes["step"] <= reach]
-                row["novel_per_10k"] = float(first["novel_raw_0.1"].sum() / (reach / 10_000))
+                first = episodes[episodes["step"] <= reach]  # whole episodes: 333 of 300 steps cover 99,900
+                row["novel_per_10k"] = float(first["novel_raw_0.1"].sum() / (first["length"].sum() / 10_000))
         final_csv = Path(store) / c.run_id() / rf.FINAL_EVAL
         row["final_eval"] = float(pd.read_csv(final_csv)["return"].mean()) if final_csv.exists() else np.nan
         rows.append(row)
-    columns = ["group", "arm", "seed", "run_id", "total_steps", "finished", "step", "at_5k", "late_window", "final", "steps_to",
+    columns = ["group", "arm", "seed", "run_id", "total_steps", "finished", "failed", "step", "at_5k", "late_window", "final", "steps_to",
                "novel_per_10k", "final_eval"]  # fmt: skip
     return pd.DataFrame(rows).reindex(columns=columns)
 
 
-def _paired(table: pd.DataFrame, group: str, a: str, b: str, column: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """Arm a's and arm b's ``column`` on the seeds both finished in ``group`` (None: fewer than two)."""
-    sub = table[(table["group"] == group) & table["finished"]]
-    wide = sub.pivot_table(index="seed", columns="arm", values=column)
+def _wide(table: pd.DataFrame, column: str) -> pd.DataFrame:
+    """``column`` with a row per seed and a column per arm; two runs of one arm on one seed would
+    pair twice (or average), so they are refused by name."""
+    twice = table[table.duplicated(["arm", "seed"], keep=False)]
+    if len(twice):
+        named = ", ".join(sorted({f"{a} seed {s}" for a, s in zip(twice["arm"], twice["seed"])}))
+        raise ValueError(f"more than one run of an arm per seed ({named})")
+    return table.pivot(index="seed", columns="arm", values=column)
+
+
+def _paired(table: pd.DataFrame, group: str, a: str, b: str, column: str) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
+    """The seeds on which arms a and b both finished in ``group`` with a ``column`` score, and
+    their scores there (a's, b's)."""
+    wide = _wide(table[(table["group"] == group) & table["finished"]], column)
     if a not in wide or b not in wide:
-        return None
+        return (), np.array([]), np.array([])
     wide = wide[[a, b]].dropna()
-    return (wide[a].to_numpy(float), wide[b].to_numpy(float)) if len(wide) >= 2 else None
+    return tuple(int(s) for s in wide.index), wide[a].to_numpy(float), wide[b].to_numpy(float)
 
 
 #: The secondary family (book/08_plan_paper_setting.md), with the words each direction earns.
@@ -263,46 +292,65 @@ SECONDARY = {"return at the budget": ("final", ("higher", "lower")), "final poli
              "novel states per 10k steps (first 100k, ε = 0.1)": ("novel_per_10k", ("more", "fewer"))}  # fmt: skip
 
 
+def primary_state(table: pd.DataFrame) -> str | None:
+    """Why the plan's verdict cannot be computed yet (None: it can): primary runs still to finish,
+    or failed ones, named (a failed run trains again with ``--retry-failed``; the plan fixes the
+    sample, so its verdict waits for it)."""
+    primary = table[table["group"] == "primary"]
+    failed = primary[primary["failed"].fillna(False).astype(bool) & ~primary["finished"]]
+    if len(failed):
+        return (f"{len(failed)} primary run{'s' * (len(failed) != 1)} failed ({', '.join(failed['run_id'])}): the verdict waits for "
+                "them to be trained again (`python -m eecl_lite.paper_setting paper --retry-failed`)")
+    if not primary["finished"].all():
+        return f"{int(primary['finished'].sum())} of the primary comparison's {len(primary)} runs have finished"
+    return None
+
+
 def primary_family(table: pd.DataFrame, profile: str = "paper") -> dict[str, object] | None:
     """The plan's primary test, bound and secondary family, once every primary run has finished
-    (None before: the plan fixes the sample). TD3 is a, TD3+EECL is b."""
+    (None before, ``primary_state`` says why: the plan fixes the sample). TD3 is a, TD3+EECL is b;
+    ``seeds`` are the pairs compared, which fall short of the plan's only where a finished run
+    lacks a score (the comparison then has fewer pairs and says so)."""
     p = _profile(profile)
-    primary = table[table["group"] == "primary"]
-    if not primary["finished"].all():
+    if primary_state(table) is not None:
         return None
-    pair = _paired(table, "primary", "TD3", "TD3+EECL", "late_window")
-    if pair is None:
+    seeds, *pair = _paired(table, "primary", "TD3", "TD3+EECL", "late_window")
+    if len(seeds) < 2:
         return None
     main_cmp = compare(*pair, paired=True, statistic="mean")
     out: dict[str, object] = {"primary": verdicts({"late-window return": main_cmp})["late-window return"],
-                              "bound": upper_bound(*pair, paired=True, statistic="mean"), "pairs": len(pair[0]),
-                              "seeds": p.primary_seeds}  # fmt: skip
+                              "bound": upper_bound(*pair, paired=True, statistic="mean"), "pairs": len(seeds),
+                              "seeds": seeds, "planned_seeds": p.primary_seeds}  # fmt: skip
     family: dict[str, Comparison] = {}
     words: dict[str, tuple[str, str]] = {}
+    missing: list[str] = []
     for name, (column, w) in SECONDARY.items():
-        pr = _paired(table, "primary", "TD3", "TD3+EECL", column)
-        if pr is not None:
+        on, *pr = _paired(table, "primary", "TD3", "TD3+EECL", column)
+        if on == seeds:
             family[name], words[name] = compare(*pr, paired=True, statistic="mean"), w
-    # the plan corrects the four together: a family with a member missing (a final policy not yet
-    # evaluated, say) would correct less, so none is worded until all four are there
-    out["secondary"] = verdicts(family, words) if len(family) == len(SECONDARY) else {}
-    out["secondary_missing"] = [name for name in SECONDARY if name not in family]
+        else:  # a final policy not yet evaluated, say: the member is not computed on fewer pairs
+            missing.append(f"{name} ({len(on)} of {len(seeds)} pairs)")
+    # the plan corrects the four together: a family with a member missing would correct less,
+    # so none is worded until all four are there on the primary's pairs
+    out["secondary"] = verdicts(family, words) if not missing else {}
+    out["secondary_missing"] = missing
     return out
 
 
-def authors_code_comparisons(table: pd.DataFrame, profile: str = "paper") -> dict[str, Comparison]:
+def authors_code_comparisons(table: pd.DataFrame, profile: str = "paper", store: str | os.PathLike[str] | None = None) -> dict[str, Comparison]:
     """The described comparisons on three seeds (late window at the 300,000-step budget): the
     authors' code against the authors' TD3, and the authors' TD3 against the paper's TD3 (the
-    primary TD3 runs' window ending at 300,000 steps: the six TD3 deviations jointly)."""
+    primary TD3 runs' window ending at 300,000 steps: the six TD3 deviations jointly). ``store``:
+    the one ``table`` was read from (default: the profile's)."""
     p = _profile(profile)
     out: dict[str, Comparison] = {}
     done = table[table["finished"]]
-    ours = done[(done["group"] == "authors-code")].pivot_table(index="seed", columns="arm", values="late_window")
+    ours = _wide(done[(done["group"] == "authors-code")], "late_window")
     if {"authors' TD3", "authors' TD3+EECL (their code)"} <= set(ours.columns):
         both = ours[["authors' TD3", "authors' TD3+EECL (their code)"]].dropna()
         if len(both) >= 2:
             out["their bonus on their TD3"] = compare(both.iloc[:, 0], both.iloc[:, 1], paired=True, statistic="mean")
-    store = STORES[profile]
+    store = STORES[profile] if store is None else store
     paper_td3 = {s: late_window(arm("TD3", s, p.primary_steps, profile), store, end=p.authors_code_steps) for s in p.authors_code_seeds}
     if "authors' TD3" in ours.columns:
         seeds = [s for s in p.authors_code_seeds if s in ours.index and np.isfinite(ours.loc[s, "authors' TD3"]) and paper_td3[s] is not None]
@@ -313,6 +361,8 @@ def authors_code_comparisons(table: pd.DataFrame, profile: str = "paper") -> dic
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line: train the plan's runs (resumable), or ``--list``, ``--status``,
+    ``--pause`` or ``--gate``; 0 on success."""
     parser = argparse.ArgumentParser(prog="python -m eecl_lite.paper_setting",
                                      description="Train the runs of the paper's own setting (robosuite 1.4.0; resumable).")  # fmt: skip
     parser.add_argument("profile", choices=list(PROFILES))

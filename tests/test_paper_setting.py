@@ -37,7 +37,8 @@ def test_the_plan_runs_are_the_authors_environment_with_the_paper_or_the_authors
             "authors", "JOINT_VELOCITY", 300, "robosuite-1.4.0", True, 20)
         authors = c.method == "eecl-authors-code" or group in ("authors-code", "literal")
         assert (c.td3.hidden_sizes == (256, 128)) == authors and c.td3.terminal_at_horizon == authors
-        assert all(c.evaluates_at(s) for s in late_window_steps(c.total_steps, c.eval_every)) or c.total_steps < 100_000
+        if group != "literal":  # 5,000 steps have no late window
+            assert all(c.evaluates_at(s) for s in late_window_steps(c.total_steps, c.eval_every))
         assert c.mechanism_at[-1] == c.total_steps and all(c.evaluates_at(s) for s in c.mechanism_at)
 
 
