@@ -194,10 +194,10 @@ class Gate:
         """How the verdict is read, as the plan words it for each outcome of the gate (it decides
         nothing else)."""
         if self.verdict == "passed":
-            return f"TD3 passed the learning gate, so this says whether EECL changes what a learning TD3 reaches in {budget:,} steps"
+            return f"TD3 passed the learning gate, so the comparison says whether EECL changes what a learning TD3 reaches in {budget:,} steps"
         if self.verdict == "failed":
             return (f"TD3 itself did not reach the learning gate's bar (a late-window mean of {self.bar:g} on seeds "
-                    f"{' and '.join(map(str, self.returns))}) in {budget:,} steps, so this compares two weak learners")
+                    f"{' and '.join(map(str, self.returns))}) in {budget:,} steps, so the comparison is between two weak learners")
         return "the learning gate is not decided yet"
 
 
