@@ -691,3 +691,21 @@ def test_the_mechanism_summary_averages_critics_probes_then_seeds_and_pools_dead
     assert row["q"] == pytest.approx((3.0 + 10.0) / 2) and row["mc_return"] == pytest.approx(3.0)
     assert row["seeds"] == 2 and row["q_above"] == 1  # seed 0's critics (3.0) stand below its return (5.0), seed 1's above
     assert row["dead"] == pytest.approx(10 / 40)  # the critics' units only, pooled: the actor's dead units do not count
+
+
+def test_the_mechanism_figure_has_one_legend_below_its_panels_naming_each_arm_drawn_and_both_line_styles():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from eecl_lite.report import plot_mechanism
+
+    q = pd.DataFrame({"arm": ["a", "a", "b"], "step": [10, 20, 10], "q1": [1.0, 2.0, 3.0], "q2": [1.0, 2.0, 3.0], "mc_return": [0.5, 1.0, 0.2]})
+    dead = pd.DataFrame({"arm": ["a", "b"], "step": [10, 10], "network": ["q1", "q1"], "dead": [1, 2], "units": [10, 10]})
+    axes = plot_mechanism(q, dead, "arm", {"a": "red", "b": "blue", "not logged": "green"})
+    fig = axes[0].figure
+    assert all(ax.get_legend() is None for ax in axes) and len(fig.legends) == 1  # no legend over the curves
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["a", "b", "left: critics' Q", "left: discounted return that followed"]
+    plt.close(fig)

@@ -114,30 +114,39 @@ def plot_mechanism(q: pd.DataFrame, dead: pd.DataFrame, hue: str, palette: dict[
     """The mechanism figure: left, the critics' mean Q at the fixed probe states (solid) beside
     the discounted return that followed them (dashed), per ``hue`` value and logged step; right,
     the share of the critics' hidden ReLU units that are dead there (``eecl_lite.mechanism``'s
-    ``q_probe.csv`` and ``dead_units.csv`` rows, with a ``hue`` column added)."""
+    ``q_probe.csv`` and ``dead_units.csv`` rows, with a ``hue`` column added). One legend below
+    both panels, so no curve hides behind it: a colour per ``hue`` value drawn, and the two line
+    styles."""
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
     from matplotlib.ticker import EngFormatter
 
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    drawn = []
     for name, colour in palette.items():
         mine = q[q[hue] == name] if len(q) else q
         if len(mine):
             by = mine.assign(q=(mine["q1"] + mine["q2"]) / 2).groupby("step")[["q", "mc_return"]].mean()
-            axes[0].plot(by.index, by["q"], color=colour, lw=2, marker="o", ms=3, label=f"{name}: Q")
-            axes[0].plot(by.index, by["mc_return"], color=colour, lw=1.2, ls="--", label=f"{name}: discounted return")
+            axes[0].plot(by.index, by["q"], color=colour, lw=2, marker="o", ms=3)
+            axes[0].plot(by.index, by["mc_return"], color=colour, lw=1.2, ls="--")
         d = dead[(dead[hue] == name) & dead["network"].isin(["q1", "q2"])] if len(dead) else dead
         if len(d):
             share = d.groupby("step")[["dead", "units"]].sum()
-            axes[1].plot(share.index, 100 * share["dead"] / share["units"], color=colour, lw=2, marker="o", ms=3, label=name)
+            axes[1].plot(share.index, 100 * share["dead"] / share["units"], color=colour, lw=2, marker="o", ms=3)
+        if len(mine) or len(d):
+            drawn.append(Line2D([], [], color=colour, lw=2, marker="o", ms=3, label=name))
     axes[0].set_title("critics' Q at the probe states vs the return that followed", fontsize=9)
     axes[1].set_title("critics' dead ReLU units (% of hidden units)", fontsize=9)
     for ax in axes:
         ax.set_xlabel("environment steps")
         ax.xaxis.set_major_formatter(EngFormatter(sep=""))
         ax.grid(alpha=0.3)
-        if ax.has_data():
-            ax.legend(fontsize=7)
+    if drawn:
+        styles = [Line2D([], [], color="0.3", lw=2, label="left: critics' Q"),
+                  Line2D([], [], color="0.3", lw=1.2, ls="--", label="left: discounted return that followed")]  # fmt: skip
+        axes[0].figure.legend(handles=drawn + styles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(3, len(drawn) + 2),
+                              fontsize=8, frameon=False)  # fmt: skip
     return axes
 
 
