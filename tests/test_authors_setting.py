@@ -125,7 +125,7 @@ def test_an_authors_run_killed_with_sigkill_resumes_to_the_uninterrupted_logs(tm
     assert digests(store / config.run_id()) == reference
 
 
-def test_the_paper_setting_sweep_trains_its_runs_with_the_authors_interpreter(tmp_path):
+def test_the_paper_setting_sweep_trains_its_runs_with_the_authors_interpreter(tmp_path, capsys):
     from eecl_lite.paper_setting import main, runs
     from eecl_lite.store import interpreter, is_done
 
@@ -134,7 +134,10 @@ def test_the_paper_setting_sweep_trains_its_runs_with_the_authors_interpreter(tm
     from eecl_lite.sweep import sweep
 
     assert sweep(literal, tmp_path) == 0 and all(is_done(c, tmp_path) for c in literal)
+    capsys.readouterr()
     assert main(["paper-smoke", "--store", str(tmp_path), "--gate"]) == 0
+    # the literal runs are not TD3's primary runs: the gate waits, and prints TD3's seeds only
+    assert capsys.readouterr().out.strip().endswith(": waiting (seed 0: not yet, seed 1: not yet)")
 
 
 if __name__ == "__main__" and "--write" in sys.argv:
