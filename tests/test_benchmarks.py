@@ -59,7 +59,7 @@ def test_the_portable_checkpoint_benchmark_rebuilds_a_paused_run_to_the_same_che
     out = tmp_path / "portable.json"
     summary = benchmark_script("portable_checkpoint").main(["--store", str(store), "--run", config.run_id(), "--out", str(out)])
     assert summary["identical"] and summary["differences"] == [] and summary["step"] == 600
-    assert summary["rebuild_s"] >= 0 and summary["size_ratio"] > 1
+    assert summary["rebuild_s"] > 0 and summary["size_ratio"] > 1
     assert json.loads(out.read_text()) == summary
     assert sorted(p.name for p in checkpoint_dir(store, config.run_id()).iterdir()) == before  # the run's own cache untouched
 

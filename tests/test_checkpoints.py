@@ -100,8 +100,14 @@ def test_cli_resume_with_a_damaged_checkpoint_prints_no_traceback(tmp_path):
 def test_checkpoint_holds_the_config_json(tmp_path):
     store = tmp_path / "store"
     train(pendulum(), store, stop_at=400)
+    import json
+
     state = torch.load(checkpoint_files(store, pendulum().run_id())[-1], weights_only=False)
+    written = json.loads((store / pendulum().run_id() / "config.json").read_text())
     assert state["meta"]["run_id"] == pendulum().run_id()
+    assert {k: state["meta"][k] for k in ("run_id", "command", "algorithm_version")} == {k: written[k] for k in ("run_id", "command", "algorithm_version")}
+    # the checkpoint keeps the config's identity, config.json every field: the same run either way
+    assert RunConfig.from_dict(state["meta"]["config"]) == RunConfig.from_dict(written["config"]) == pendulum()
 
 
 def test_every_sitting_that_trained_a_run_is_recorded(tmp_path):

@@ -210,8 +210,12 @@ def test_every_method_builds_its_modules_through_the_registry():
     from eecl_lite.config import RunConfig
 
     assert set(method.names()) >= {"td3", "eecl", "eecl-authors-code", "decay-only", "rnd"}
-    for name in method.names():
-        assert isinstance(bonus_modules(RunConfig(method=name), 3), list)
+    built = {name: bonus_modules(RunConfig(method=name), 3) for name in method.names()}
+    kinds = {name: [type(m).__name__ for m in modules] for name, modules in built.items()}
+    assert kinds == {"td3": [], "eecl": ["EECL"], "eecl-authors-code": ["EECL", "EECL"], "decay-only": ["DecayOnly"], "rnd": ["RND"]}
+    # the authors' code: two modules, 0.75/0.997 and 0.5/0.999, on the same threshold and capacity
+    assert [(m.max_exploration_reward, m.reward_decay) for m in built["eecl-authors-code"]] == [(0.75, 0.997), (0.5, 0.999)]
+    assert (built["eecl"][0].max_exploration_reward, built["eecl"][0].reward_decay, built["eecl"][0].state_dim) == (0.75, 0.997, 3)
 
 
 @pytest.mark.parametrize("method", ["td3", "eecl", "eecl-authors-code", "decay-only"])

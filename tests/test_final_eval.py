@@ -35,3 +35,10 @@ def test_an_unfinished_run_is_refused_and_the_command_skips_short_runs(tmp_path,
     with pytest.raises(FileNotFoundError, match="not finished"):
         evaluate_final(folder)
     assert main([str(tmp_path / "store")]) == 0 and "0 finished run(s)" in capsys.readouterr().out
+    train(config, tmp_path / "store")  # now finished, at 600 steps: below the default budget, so still skipped
+    assert main([str(tmp_path / "store"), "--episodes", "2"]) == 0 and "0 finished run(s)" in capsys.readouterr().out
+    assert not (folder / CSV).exists()
+    assert main([str(tmp_path / "store"), "--min-steps", "600", "--episodes", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "1 finished run(s)" in out and f"{folder.name}: mean return" in out and len(pd.read_csv(folder / CSV)) == 2
+    assert "0 finished run(s)" in (main([str(tmp_path / "store"), "--min-steps", "600"]), capsys.readouterr().out)[1]  # done once

@@ -107,7 +107,7 @@ def test_the_store_lists_each_rebuild_with_its_step_and_time_and_none_for_a_run_
     train(stayed, store)  # resumed from the checkpoint here: nothing rebuilt
     rebuilt = rebuilds(store)
     assert rebuilt["run_id"].tolist() == [moved.run_id()] and rebuilt["step"].tolist() == [600]
-    assert rebuilt["rebuild_s"].iloc[0] >= 0 and rebuilt["cpu_type"].iloc[0] == rf.cpu_type()
+    assert rebuilt["rebuild_s"].iloc[0] > 0 and rebuilt["cpu_type"].iloc[0] == rf.cpu_type()
 
 
 def test_an_episode_the_environment_replays_differently_is_refused_and_nothing_is_written(tmp_path, monkeypatch):

@@ -348,6 +348,7 @@ def test_five_pairs_get_a_direction_only_where_the_calibrated_paired_test_reject
         assert (v["verdict"] == "worse") == c.rejects and (v["ci_high"] < 0) == (c.p_value < 0.05)
         assert few_pairs_caution(td3, eecl).startswith("All 5 pairs moved the same way") and "6% of such experiments" in few_pairs_caution(td3, eecl)
     assert paired_verdict(td3, steady)["verdict"] == "worse"
+    assert paired_verdict(td3, erratic)["verdict"] == "inconclusive"  # all five one way, yet the calibrated test does not reject
     assert few_pairs_caution(td3[:4], list(np.add(td3[:4], 1.0))).startswith("With 4 pairs")  # 12%: still cannot reach 5%
     assert few_pairs_caution(td3, [99.0, 290.0, 51.0, 240.0, 110.0]) == ""  # one pair rose: no caution
 

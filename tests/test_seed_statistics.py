@@ -94,7 +94,8 @@ def test_verdicts_give_direction_words_only_where_the_holm_corrected_test_reject
     v = verdicts({"steps to 100": clear, "return": weak}, words={"steps to 100": ("slower", "faster")})
     assert v["steps to 100"].word == "faster" and v["steps to 100"].conclusive
     assert v["return"].word == "inconclusive" and "leans higher" in v["return"].leaning
-    assert v["return"].p_holm == pytest.approx(min(1.0, 2 * weak.p_value)) or v["return"].p_holm >= weak.p_value
+    # Holm's step-down over two: the smaller p doubled, the larger kept (it is above the doubled one)
+    assert v["steps to 100"].p_holm == pytest.approx(2 * clear.p_value) and v["return"].p_holm == pytest.approx(weak.p_value)
 
 
 def test_upper_bound_is_the_one_sided_bound() -> None:

@@ -188,7 +188,7 @@ def test_in_process_training_after_numpy_is_loaded_also_runs_one_blas_thread(tmp
 
     folder = train(pendulum().replace(total_steps=200, eval_every=200), tmp_path)
     pools = json.loads((folder / "config.json").read_text())["provenance"]["thread_pools"]
-    assert all(p.endswith(":1") for p in pools if p.startswith("openblas")), pools
+    assert any(p.startswith("openblas") for p in pools) and all(p.endswith(":1") for p in pools if p.startswith("openblas")), pools
 
 
 def test_a_pause_between_the_pilots_strides_ends_the_study_sweep_there(monkeypatch):

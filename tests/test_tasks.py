@@ -24,9 +24,15 @@ def test_each_run_finds_its_task_from_its_env_and_setting():
         RunConfig(env="Pendulum-v1", setting="authors")
 
 
-def test_a_task_says_which_python_runs_it():
+def test_a_task_says_which_python_runs_it(tmp_path, monkeypatch):
     assert interpreter(RunConfig()) == sys.executable == interpreter(RunConfig(env="Pendulum-v1"))
-    assert RunConfig(**FIELDS).task().python is not task.Task.python  # robosuite 1.4.0's own venv
+    other = tmp_path / "python"  # robosuite 1.4.0's own venv, wherever the variable puts it
+    other.write_text("")
+    monkeypatch.setenv("EECL_LITE_AUTHORS_PYTHON", str(other))
+    assert interpreter(RunConfig(**FIELDS)) == str(other)
+    monkeypatch.setenv("EECL_LITE_AUTHORS_PYTHON", str(tmp_path / "missing"))
+    with pytest.raises(ConfigError, match="make setup-authors"):
+        interpreter(RunConfig(**FIELDS))
 
 
 def test_a_tasks_fields_are_checked_by_its_entry():

@@ -234,4 +234,4 @@ def test_flush_subnormals_gives_the_exact_parameters_where_no_subnormal_arises()
     for name in ("actor", "critic", "actor_target", "critic_target"):
         assert same(params(getattr(exact, name)), params(getattr(flushed, name))), name
     base = RunConfig(env="Pendulum-v1", total_steps=100)
-    assert base.run_id != base.replace(arithmetic="flush-subnormals").run_id
+    assert base.run_id() != base.replace(arithmetic="flush-subnormals").run_id()  # another arithmetic, another run
