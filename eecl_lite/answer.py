@@ -157,7 +157,7 @@ def _paper_answer(profile: str) -> dict[str, str]:
     table = paper_setting.scores(profile)
     family = paper_setting.primary_family(table, profile)
     if family is None:
-        state = paper_setting.primary_state(table) or "fewer than two primary pairs have a late-window score"
+        state = paper_setting.primary_state(table, profile) or "fewer than two primary pairs have a late-window score"
         return dict.fromkeys([*WORDS, "held success"], f"running: {state}")
     v, sec = family["primary"], family["secondary"]
     c = v.comparison

@@ -156,16 +156,20 @@ def late_window_steps(total_steps: int, eval_every: int, n: int = LATE_EVALS) ->
 
 def late_window(config: RunConfig, store: str | os.PathLike[str], end: int | None = None) -> float | None:
     """A run's primary endpoint: the mean evaluation return over the late window ending at
-    ``end`` (default: its budget); None while any of those evaluations is missing."""
+    ``end`` (default: its budget); None while any of those evaluations is missing.
+
+    :raises ValueError: the window is not on the run's evaluation schedule (an ``end`` off its
+        grid), or the budget has none (``late_window_steps``); said before any log is read.
+    """
     end = config.total_steps if end is None else end
+    window = late_window_steps(end, config.eval_every)
+    if not all(config.evaluates_at(s) for s in window):
+        raise ValueError(f"{config.run_id()}: the late window ending at {end:,} ({window}) is not on its evaluation schedule")
     try:
         evals = load_evals([config], store, partial=True)  # an unfinished run's committed prefix counts
     except FileNotFoundError:  # not started
         return None
     by_step = dict(zip(evals["step"].astype(int), evals["return_mean"].astype(float)))
-    window = late_window_steps(end, config.eval_every)
-    if not all(config.evaluates_at(s) for s in window):  # the early schedule's steps are not 20k apart
-        raise ValueError(f"{config.run_id()}: the late window ending at {end:,} ({window}) is not on its evaluation schedule")
     if any(s not in by_step for s in window):
         return None
     return float(np.mean([by_step[s] for s in window]))
@@ -292,15 +296,16 @@ SECONDARY = {"return at the budget": ("final", ("higher", "lower")), "final poli
              "novel states per 10k steps (first 100k, ε = 0.1)": ("novel_per_10k", ("more", "fewer"))}  # fmt: skip
 
 
-def primary_state(table: pd.DataFrame) -> str | None:
+def primary_state(table: pd.DataFrame, profile: str = "paper") -> str | None:
     """Why the plan's verdict cannot be computed yet (None: it can): primary runs still to finish,
     or failed ones, named (a failed run trains again with ``--retry-failed``; the plan fixes the
     sample, so its verdict waits for it)."""
     primary = table[table["group"] == "primary"]
     failed = primary[primary["failed"].fillna(False).astype(bool) & ~primary["finished"]]
     if len(failed):
+        them = "them" if len(failed) != 1 else "it"
         return (f"{len(failed)} primary run{'s' * (len(failed) != 1)} failed ({', '.join(failed['run_id'])}): the verdict waits for "
-                "them to be trained again (`python -m eecl_lite.paper_setting paper --retry-failed`)")
+                f"{them} to be trained again (`python -m eecl_lite.paper_setting {profile} --retry-failed`)")
     if not primary["finished"].all():
         return f"{int(primary['finished'].sum())} of the primary comparison's {len(primary)} runs have finished"
     return None
@@ -312,7 +317,7 @@ def primary_family(table: pd.DataFrame, profile: str = "paper") -> dict[str, obj
     ``seeds`` are the pairs compared, which fall short of the plan's only where a finished run
     lacks a score (the comparison then has fewer pairs and says so)."""
     p = _profile(profile)
-    if primary_state(table) is not None:
+    if primary_state(table, profile) is not None:
         return None
     seeds, *pair = _paired(table, "primary", "TD3", "TD3+EECL", "late_window")
     if len(seeds) < 2:
@@ -325,11 +330,12 @@ def primary_family(table: pd.DataFrame, profile: str = "paper") -> dict[str, obj
     words: dict[str, tuple[str, str]] = {}
     missing: list[str] = []
     for name, (column, w) in SECONDARY.items():
-        on, *pr = _paired(table, "primary", "TD3", "TD3+EECL", column)
-        if on == seeds:
-            family[name], words[name] = compare(*pr, paired=True, statistic="mean"), w
+        on, a, b = _paired(table, "primary", "TD3", "TD3+EECL", column)
+        keep = np.isin(on, seeds)  # each member on the primary's pairs, all of them
+        if keep.sum() == len(seeds):
+            family[name], words[name] = compare(a[keep], b[keep], paired=True, statistic="mean"), w
         else:  # a final policy not yet evaluated, say: the member is not computed on fewer pairs
-            missing.append(f"{name} ({len(on)} of {len(seeds)} pairs)")
+            missing.append(f"{name} ({int(keep.sum())} of {len(seeds)} pairs)")
     # the plan corrects the four together: a family with a member missing would correct less,
     # so none is worded until all four are there on the primary's pairs
     out["secondary"] = verdicts(family, words) if not missing else {}

@@ -33,8 +33,9 @@ def test_the_readme_states_what_the_mechanism_replays_show_of_the_critics():
     section = text[text.index("## The answer so far"):text.index("## Two commands")]
     methods = re.findall(r"(\d+\.\d) against (\d+\.\d) \(above it on (\d) of (\d) seeds\)", said)
     assert len(methods) == 3, said  # TD3, TD3+EECL and the decay-only control
-    for q, ret, above, seeds in methods:
-        assert f"{q} against {ret}" in section.replace("\n", " ") and f"{above} of {seeds}" in section, (q, ret, said)
+    flat = section.replace("\n", " ")
+    for i, (q, ret, above, seeds) in enumerate(methods):  # each method's numbers together, as the README words them
+        assert f"{q} against {ret} ({'Q above it on ' if i == 0 else ''}{above} of {seeds}" in flat, (q, ret, said)
 
 
 def test_the_mechanism_sentence_says_how_many_replays_have_reached_the_step_until_all_have(tmp_path):

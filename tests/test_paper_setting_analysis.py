@@ -81,3 +81,21 @@ def test_the_learning_gate_words_the_verdict_as_the_plan_says_for_each_outcome()
     waiting = Gate({0: 61.0, 1: None}, 60.0)
     assert waiting.verdict == "waiting" and waiting.wording(500_000) == "the learning gate is not decided yet"
     assert "seed 1: not yet" in waiting.sentence()
+
+
+def test_a_pair_without_a_late_window_leaves_the_secondary_family_on_the_primarys_pairs():
+    family = primary_family(table(cells={("TD3", 3, "late_window"): np.nan}))
+    assert family is not None and family["seeds"] == (0, 1, 2, 4) and family["pairs"] == 4
+    assert family["secondary_missing"] == [] and set(family["secondary"]) == set(SECONDARY)  # each member on those four
+    final = family["secondary"]["return at the budget"].comparison
+    assert final.estimate == pytest.approx(np.mean(np.delete(np.subtract(EECL["final"], TD3["final"]), 3)))
+    assert all(s.p_holm is None for s in family["secondary"].values())  # four pairs: described, not tested
+
+
+def test_a_late_window_off_the_evaluation_schedule_is_refused_before_any_log_is_read(tmp_path):
+    from eecl_lite.paper_setting import arm, late_window
+
+    td3 = arm("TD3", 0, 500_000)
+    assert late_window(td3, tmp_path) is None  # not started: nothing logged yet
+    with pytest.raises(ValueError, match="late window ending at 410,000"):
+        late_window(td3, tmp_path, end=410_000)

@@ -469,7 +469,7 @@ def test_the_primary_comparison_refuses_two_runs_of_a_method_on_one_seed():
     from eecl_lite.report import primary_comparison
 
     twice = pd.concat([_evals({"td3": {0: 1.0, 1: 2.0}, "eecl": {0: 1.0, 1: 2.0}}), _evals({"td3": {0: 5.0}})])
-    with pytest.raises(ValueError, match=r"primary_comparison at step 500: more than one run of a method per seed \(td3\)"):
+    with pytest.raises(ValueError, match=r"primary_comparison at step 500: more than one run per seed for one method \(td3\)"):
         primary_comparison(twice, 500)
 
 
@@ -477,7 +477,7 @@ def test_pairing_by_seed_refuses_two_runs_of_one_kind_on_one_seed_and_names_the_
     from eecl_lite.report import scores_by_seed
 
     at = pd.DataFrame({"kind": ["td3", "td3", "eecl", "eecl"], "seed": [0, 1, 0, 0], "return_mean": [1.0, 2.0, 3.0, 4.0]})
-    with pytest.raises(ValueError, match=r"secondary_family: more than one run of a method per seed \(eecl\)"):
+    with pytest.raises(ValueError, match=r"secondary_family: more than one run per seed for one kind \(eecl\)"):
         scores_by_seed(at, "kind", "secondary_family")
     by = scores_by_seed(at.iloc[:3], "kind", "secondary_family")
     assert by["td3"].to_dict() == {0: 1.0, 1: 2.0} and by["eecl"].to_dict() == {0: 3.0}

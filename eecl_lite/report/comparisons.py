@@ -252,7 +252,7 @@ def scores_by_seed(at: pd.DataFrame, column: str, where: str, score: str = "retu
     by = {k: g.set_index("seed")[score] for k, g in at.groupby(column)}
     twice = sorted(str(k) for k, v in by.items() if v.index.has_duplicates)
     if twice:
-        raise ValueError(f"{where}: more than one run of a method per seed ({', '.join(twice)})")
+        raise ValueError(f"{where}: more than one run per seed for one {column} ({', '.join(twice)})")
     return by
 
 
