@@ -119,8 +119,9 @@ def test_an_authors_run_killed_with_sigkill_resumes_to_the_uninterrupted_logs(tm
     deadline = time.time() + 300
     while time.time() < deadline and not (progress.exists() and json.loads(progress.read_text())["step"] >= 300):
         time.sleep(0.2)
+    assert time.time() < deadline and proc.poll() is None, "the run never got to step 300 while running"
     os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    assert proc.wait() == -signal.SIGKILL and not (store / config.run_id() / "result.json").exists()  # killed mid-run
     assert subprocess.run(cmd, capture_output=True).returncode == 0
     assert digests(store / config.run_id()) == reference
 

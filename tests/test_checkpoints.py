@@ -72,9 +72,14 @@ def test_damaged_checkpoint_is_set_aside_and_the_previous_one_resumes(tmp_path, 
     newest.write_bytes(data[: len(data) // 2] if damage == "truncate" else damage)
     train(config, store, stop_at=600)  # resumes from step 400, the previous checkpoint
     err = capfd.readouterr().err
-    assert str(newest) in err and "damaged" in err
+    assert str(newest) in err and "damaged" in err and "restarts from step 0" not in err
     assert newest.with_name(newest.name + ".damaged").exists()
-    assert logs(train(config, store)) == reference
+    folder = train(config, store)
+    assert logs(folder) == reference
+    import json
+
+    # the second sitting began at the previous checkpoint (400), not at step 0: a restart would give the same logs
+    assert [s["from_step"] for s in json.loads((folder / "result.json").read_text())["sittings"]] == [0, 400, 600]
 
 
 def test_every_checkpoint_damaged_restarts_from_zero_saying_so(tmp_path, reference, capfd):

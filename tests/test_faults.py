@@ -133,7 +133,9 @@ def test_signal_stops_at_an_episode_end_and_the_rerun_resumes_exactly(tmp_path, 
     assert proc.wait(timeout=120) == status
     err = proc.stderr.read()
     assert "rerun the same command to resume" in err and "Traceback" not in err
-    assert checkpoint_files(store, config.run_id())
+    steps = [int(p.stem.removeprefix("checkpoint-")) for p in checkpoint_files(store, config.run_id())]
+    # the stop's checkpoint is after the one the signal followed, at the end of an episode (Pendulum's are 200 steps)
+    assert max(steps) > 400 and all(s % 200 == 0 for s in steps), steps
     assert cli(*config.to_argv(), out=store).returncode == 0
     assert logs(store / config.run_id()) == reference
 

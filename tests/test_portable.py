@@ -186,10 +186,14 @@ def test_a_newer_record_wins_over_a_damaged_or_older_checkpoint_here(tmp_path, r
         for path in checkpoint_files(store, config.run_id()):
             path.write_bytes(b"garbage")
     capfd.readouterr()
-    assert logs(train(config, store)) == reference
+    folder = train(config, store)
+    assert logs(folder) == reference
     err = capfd.readouterr().err
     assert ("damaged" in err) == (local == "damaged")
     assert "restarts from step 0" not in err  # the record saved the run; no note may say otherwise
+    # the run went on from the record at 600, not from the older checkpoint at 400 (which gives the same logs)
+    last = json.loads((folder / "result.json").read_text())["sittings"][-1]
+    assert last["from_step"] == 600 and last["rebuilt_from_portable_at"] == 600
 
 
 def test_the_status_shows_a_rebuild_as_it_goes_and_then_the_training(tmp_path, monkeypatch):
@@ -279,8 +283,11 @@ def test_an_unusable_record_beside_an_older_checkpoint_here_says_so_and_restart_
     (folder / portable.RECORD).write_bytes(b"garbage")
     with pytest.raises(NoCheckpoint, match="--restart to drop it and resume from the checkpoint here at step 400"):
         train(config, tmp_path)
-    assert logs(train(config, tmp_path, restart=True)) == reference
+    done = train(config, tmp_path, restart=True)
+    assert logs(done) == reference
     assert not portable.exists(folder)
+    # --restart dropped the record and resumed from the checkpoint here, not from step 0
+    assert json.loads((done / "result.json").read_text())["sittings"][-1]["from_step"] == 400 and not (done / "before-restart").exists()
 
 
 def test_a_run_training_now_is_packed_only_when_asked(tmp_path):

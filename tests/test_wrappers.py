@@ -42,7 +42,10 @@ def test_sb3_td3_and_sac_train_with_the_wrapper_unchanged():
         env = NoveltyBonus(gym.make("Pendulum-v1"), module)
         model = algo("MlpPolicy", env, learning_starts=50, batch_size=32, policy_kwargs={"net_arch": [32, 32]}, seed=0, device="cpu")
         model.learn(300)
-        assert module.n_novel > 0
+        assert 0 < module.n_novel <= 300 and (module.n_novel == 300) == isinstance(module, DecayOnly)  # decay-only pays every step
+        # what SB3 stored is the environment's reward plus the bonus: above Pendulum's own rewards (all <= 0) by the bonus paid
+        stored = model.replay_buffer.rewards[: model.replay_buffer.pos].ravel()
+        assert len(stored) == 300 and stored.max() > 0
 
 
 def test_novelty_bonus_refuses_image_observations():
