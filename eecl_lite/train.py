@@ -375,7 +375,8 @@ class _Run:
         finally:  # a rebuild that began leaves filled modules; fresh ones for whatever comes next
             self._fresh_modules()
         checkpoints.save(state, self.ckpt_dir, t)
-        return {"rebuilt_from_portable_at": t, "rebuild_s": round(time.perf_counter() - began, 1)}
+        # to the millisecond: a small run rebuilds in well under 0.1 s, which one decimal recorded as 0.0
+        return {"rebuilt_from_portable_at": t, "rebuild_s": round(time.perf_counter() - began, 3)}
 
 
 # -- helpers ---------------------------------------------------------------------------
