@@ -180,17 +180,13 @@ def mechanism_sentence(until: int = 100_000, **where: object) -> str:
     how many seeds Q stood above it. Descriptive, and said only once every replay has reached
     ``until``; before that, how many have."""
     from eecl_lite.replay import mechanism_logs
-    from eecl_lite.report import LABELS, mechanism_summary
+    from eecl_lite.report import mechanism_summary, q_against_return
 
     q, dead, replays = mechanism_logs(until=until, **where)
     done = int((replays["logged to"] >= until).sum()) if len(replays) else 0
     if not len(q) or done < len(replays):
         return f"The mechanism replays are running: {done} of {len(replays)} have reached {until:,} steps."
-    mech = mechanism_summary(q, dead)
-    at = mech[mech["step"] == until].set_index("method")
-    order = [m for m in ("td3", "eecl", "decay-only") if m in at.index] + [m for m in at.index if m not in ("td3", "eecl", "decay-only")]
-    said = "; ".join(f"{LABELS[m]} {at.at[m, 'q']:.1f} against {at.at[m, 'mc_return']:.1f} "
-                     f"(above it on {int(at.at[m, 'q_above'])} of {int(at.at[m, 'seeds'])} seeds)" for m in order)  # fmt: skip
+    said = q_against_return(mechanism_summary(q, dead), until)
     return (f"At {until:,} steps the critics' mean Q at the probe states, against the discounted return that followed: {said}. "
             f"Replays of {replays['seed'].nunique()} seeds: this describes, it tests nothing.")
 

@@ -37,6 +37,7 @@ import pandas as pd
 
 from eecl_lite import run_folder as rf
 from eecl_lite.config import AUTHORS_TD3, RunConfig
+from eecl_lite.pairing import scores_by_seed
 from eecl_lite.tasks.lift_authors import FIELDS as AUTHORS_SETTING
 from eecl_lite.seed_statistics import Comparison, compare, upper_bound, verdicts
 from eecl_lite.store import is_done, is_failed, load_episodes, load_evals, progress
@@ -270,20 +271,16 @@ def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) 
     return pd.DataFrame(rows).reindex(columns=columns)
 
 
-def _wide(table: pd.DataFrame, column: str) -> pd.DataFrame:
-    """``column`` with a row per seed and a column per arm; two runs of one arm on one seed would
-    pair twice (or average), so they are refused by name."""
-    twice = table[table.duplicated(["arm", "seed"], keep=False)]
-    if len(twice):
-        named = ", ".join(sorted({f"{a} seed {s}" for a, s in zip(twice["arm"], twice["seed"])}))
-        raise ValueError(f"more than one run of an arm per seed ({named})")
-    return table.pivot(index="seed", columns="arm", values=column)
+def _wide(table: pd.DataFrame, column: str, where: str) -> pd.DataFrame:
+    """``column`` with a row per seed and a column per arm (``pairing``'s guard refuses two runs of
+    one arm on one seed by name)."""
+    return pd.DataFrame(scores_by_seed(table, "arm", where, score=column)).rename_axis(index="seed", columns="arm")
 
 
 def _paired(table: pd.DataFrame, group: str, a: str, b: str, column: str) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:
     """The seeds on which arms a and b both finished in ``group`` with a ``column`` score, and
     their scores there (a's, b's)."""
-    wide = _wide(table[(table["group"] == group) & table["finished"]], column)
+    wide = _wide(table[(table["group"] == group) & table["finished"]], column, f"{group}'s {column}")
     if a not in wide or b not in wide:
         return (), np.array([]), np.array([])
     wide = wide[[a, b]].dropna()
@@ -351,7 +348,7 @@ def authors_code_comparisons(table: pd.DataFrame, profile: str = "paper", store:
     p = _profile(profile)
     out: dict[str, Comparison] = {}
     done = table[table["finished"]]
-    ours = _wide(done[(done["group"] == "authors-code")], "late_window")
+    ours = _wide(done[(done["group"] == "authors-code")], "late_window", "authors-code's late_window")
     if {"authors' TD3", "authors' TD3+EECL (their code)"} <= set(ours.columns):
         both = ours[["authors' TD3", "authors' TD3+EECL (their code)"]].dropna()
         if len(both) >= 2:

@@ -31,7 +31,7 @@ def test_the_readme_states_what_the_mechanism_replays_show_of_the_critics():
     assert "running" not in said, said  # the committed replays have all reached 100,000 steps
     text = README.read_text()
     section = text[text.index("## The answer so far"):text.index("## Two commands")]
-    methods = re.findall(r"(\d+\.\d) against (\d+\.\d) \(above it on (\d) of (\d) seeds\)", said)
+    methods = re.findall(r"(\d+\.\d) against (\d+\.\d) \(Q above it on (\d) of (\d) seeds\)", said)
     assert len(methods) == 3, said  # TD3, TD3+EECL and the decay-only control
     flat = section.replace("\n", " ")
     for i, (q, ret, above, seeds) in enumerate(methods):  # each method's numbers together, as the README words them

@@ -69,7 +69,7 @@ def test_no_verdict_while_a_primary_run_is_unfinished_or_failed_and_the_state_sa
 
 def test_two_runs_of_one_arm_on_one_seed_are_refused_by_name():
     twice = pd.concat([table(), table().iloc[[7]]], ignore_index=True)
-    with pytest.raises(ValueError, match=r"more than one run of an arm per seed \(TD3\+EECL seed 2\)"):
+    with pytest.raises(ValueError, match=r"primary's late_window: more than one run per seed for one arm \(TD3\+EECL seed 2\)"):
         primary_family(twice)
 
 

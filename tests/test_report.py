@@ -469,7 +469,7 @@ def test_the_primary_comparison_refuses_two_runs_of_a_method_on_one_seed():
     from eecl_lite.report import primary_comparison
 
     twice = pd.concat([_evals({"td3": {0: 1.0, 1: 2.0}, "eecl": {0: 1.0, 1: 2.0}}), _evals({"td3": {0: 5.0}})])
-    with pytest.raises(ValueError, match=r"primary_comparison at step 500: more than one run per seed for one method \(td3\)"):
+    with pytest.raises(ValueError, match=r"primary_comparison at step 500: more than one run per seed for one method \(td3 seed 0\)"):
         primary_comparison(twice, 500)
 
 
@@ -477,7 +477,7 @@ def test_pairing_by_seed_refuses_two_runs_of_one_kind_on_one_seed_and_names_the_
     from eecl_lite.report import scores_by_seed
 
     at = pd.DataFrame({"kind": ["td3", "td3", "eecl", "eecl"], "seed": [0, 1, 0, 0], "return_mean": [1.0, 2.0, 3.0, 4.0]})
-    with pytest.raises(ValueError, match=r"secondary_family: more than one run per seed for one kind \(eecl\)"):
+    with pytest.raises(ValueError, match=r"secondary_family: more than one run per seed for one kind \(eecl seed 0\)"):
         scores_by_seed(at, "kind", "secondary_family")
     by = scores_by_seed(at.iloc[:3], "kind", "secondary_family")
     assert by["td3"].to_dict() == {0: 1.0, 1: 2.0} and by["eecl"].to_dict() == {0: 3.0}
@@ -710,3 +710,14 @@ def test_the_mechanism_figure_has_one_legend_below_its_panels_naming_each_arm_dr
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["a", "b", "left: critics' Q", "left: discounted return that followed"]
     plt.close(fig)
+
+
+def test_the_mechanism_words_give_each_methods_q_its_return_and_its_seeds_with_q_above_in_one_wording():
+    from eecl_lite.report import LABELS, q_against_return
+
+    mech = pd.DataFrame({"method": ["eecl", "td3", "td3"], "step": [100, 100, 50], "q": [31.26, 30.84, 1.0], "mc_return": [9.6, 26.2, 1.0],
+                         "q_above": [3, 1, 0], "seeds": [3, 3, 3]})  # fmt: skip
+    assert q_against_return(mech, 100) == (f"{LABELS['td3']} 30.8 against 26.2 (Q above it on 1 of 3 seeds); "
+                                           f"{LABELS['eecl']} 31.3 against 9.6 (Q above it on 3 of 3 seeds)")  # TD3 first, as the figure
+    with pytest.raises(ValueError, match=r"one row per method at step 75"):
+        q_against_return(mech, 75)

@@ -24,7 +24,8 @@ from eecl_lite.report.figures import (COLORS, KNOB_SYMBOLS, LABELS, knob_text, p
                                       plot_paired_differences, run_color, run_kind, run_label)
 from eecl_lite.report.metrics import (BONUS_COLUMNS, HELD_STEPS, SAC_ANCHOR, bonus_paid_by, bonus_per_run, bonus_use, common_steps, held_success,
                                       mechanism_summary, novel_per_window, novel_rate, per_run, step_weighted_mean, steps_to, summary_table)
-from eecl_lite.report.pages import KnobStudy, ablation_family, knob_runs, knob_study, page_note, secondary_family, source, tests_text
+from eecl_lite.report.pages import (KnobStudy, ablation_family, knob_runs, knob_study, page_note, q_against_return, secondary_family, source,
+                                    tests_text)
 from eecl_lite.report.replays import REPLAY_EVERY, replay_match, replay_median_episode, show_replay
 from eecl_lite.seed_statistics import (holm, iqm, iqm_difference, min_detectable_effect, paired_min_detectable_effect, performance_profile,
                                        probability_of_improvement, seeds_needed)
@@ -37,5 +38,5 @@ __all__ = [
     "DIRECTION", "PrimaryComparison", "primary_comparison", "scores_by_seed", "EXTENSION_WHAT", "extension_comparison", "holm_family", "plot_curves",
     "plot_overlaid", "plot_paired_differences", "plot_mechanism", "plot_knob", "LABELS", "COLORS", "run_kind", "run_color", "KNOB_SYMBOLS",
     "knob_text", "run_label", "REPLAY_EVERY", "replay_median_episode", "replay_match", "show_replay", "source", "KnobStudy", "knob_runs",
-    "knob_study", "ablation_family", "tests_text", "secondary_family", "page_note"
+    "knob_study", "ablation_family", "tests_text", "secondary_family", "page_note", "q_against_return"
 ]  # fmt: skip

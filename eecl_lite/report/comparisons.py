@@ -13,6 +13,7 @@ import pandas as pd
 from scipy import stats
 
 from eecl_lite import seed_statistics
+from eecl_lite.pairing import scores_by_seed
 from eecl_lite.experiments import seed_list
 from eecl_lite.report.metrics import SAC_ANCHOR
 from eecl_lite.seed_statistics import holm, iqm, min_detectable_effect, paired_min_detectable_effect, probability_of_improvement
@@ -244,16 +245,6 @@ class PrimaryComparison:
             text += (f" For scale, robosuite's SAC benchmark averages {SAC_ANCHOR[self.budget]:.0f} at {self.budget:,} steps "
                      "(5 seeds, its own runs, not this project's).")
         return text
-
-
-def scores_by_seed(at: pd.DataFrame, column: str, where: str, score: str = "return_mean") -> dict[Any, pd.Series]:
-    """Each ``column`` value's ``score`` indexed by seed, for pairing by seed. Two runs of one
-    value on one seed would pair twice (or pick one silently), so they are refused by name."""
-    by = {k: g.set_index("seed")[score] for k, g in at.groupby(column)}
-    twice = sorted(str(k) for k, v in by.items() if v.index.has_duplicates)
-    if twice:
-        raise ValueError(f"{where}: more than one run per seed for one {column} ({', '.join(twice)})")
-    return by
 
 
 def primary_comparison(evals: pd.DataFrame, budget: int) -> PrimaryComparison | None:

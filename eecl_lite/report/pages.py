@@ -19,12 +19,12 @@ from eecl_lite.config import EECLConfig
 from eecl_lite.experiments import (HEADLINE_GROUPS, SELECTIVE_EPS_STD, STORES, STUDY_GRIDS, ablation, budget, comparison, current_study_runs,
                                    defined_runs, headline_budget, is_study, study_ablation)
 from eecl_lite.report.comparisons import compare, holm_family, scores_by_seed, verdict
-from eecl_lite.report.figures import KNOB_SYMBOLS, knob_text, run_kind, run_label
+from eecl_lite.report.figures import KNOB_SYMBOLS, LABELS, knob_text, run_kind, run_label
 from eecl_lite.report.metrics import per_run, summary_table
 from eecl_lite.seed_statistics import holm
 from eecl_lite.store import config_columns, is_done, is_failed, load_episodes, load_eval_episodes, load_evals, progress, run_dir, trained_on
 
-__all__ = ["source", "KnobStudy", "knob_runs", "knob_study", "ablation_family", "tests_text", "secondary_family", "page_note"]  # fmt: skip
+__all__ = ["source", "KnobStudy", "knob_runs", "knob_study", "ablation_family", "tests_text", "secondary_family", "page_note", "q_against_return"]  # fmt: skip
 
 
 def source(obj: object) -> None:
@@ -272,3 +272,16 @@ def page_note(configs: Sequence[Any], store: Any, profile: str, provenance: bool
     if not profile.startswith(("study", "paper")):
         text += " No agent learns Lift at this scale; the book's results are the study's (the chapter 'The paper's claims tested')."
     return text
+
+
+def q_against_return(mech: pd.DataFrame, step: int, methods: Sequence[str] = ("td3", "eecl", "decay-only")) -> str:
+    """The mechanism figure's critics at ``step`` in words, from ``mechanism_summary``'s rows: per
+    method (the first of ``methods`` in order, then any other logged), the critics' mean Q at the
+    probe states against the discounted return that followed, and on how many seeds Q stood above
+    it. The one wording of the page and the answer (descriptive: it tests nothing)."""
+    at = mech[mech["step"] == step].set_index("method")
+    if at.index.has_duplicates or not len(at):
+        raise ValueError(f"q_against_return: the mechanism summary needs one row per method at step {step:,} (it has {len(at)})")
+    order = [m for m in methods if m in at.index] + [m for m in at.index if m not in methods]
+    return "; ".join(f"{LABELS[m]} {at.at[m, 'q']:.1f} against {at.at[m, 'mc_return']:.1f} "
+                     f"(Q above it on {int(at.at[m, 'q_above'])} of {int(at.at[m, 'seeds'])} seeds)" for m in order)  # fmt: skip
