@@ -1,5 +1,7 @@
 """The study's runs: radii read off the committed novelty scan, and the runs' shape."""
 
+import dataclasses
+
 import pandas as pd
 import pytest
 
@@ -48,7 +50,10 @@ def test_a_profile_field_no_run_config_has_is_refused_by_name():
         experiments.Profile(seeds=(0,), overrides={"total_steps": 600, "eval_episode": 3})
     with pytest.raises(ValueError, match="kind"):
         experiments.Profile(seeds=(0,), overrides={}, kind="studdy")
-    assert experiments.PROFILES["study"].total_steps == experiments.base_config("study").total_steps  # read from the base, not copied
+    study = experiments.PROFILES["study"]
+    assert study.total_steps == experiments.base_config("study").total_steps
+    # read from the base, not copied: no profile field or instance attribute holds a run field
+    assert "total_steps" not in {f.name for f in dataclasses.fields(study)} and "total_steps" not in vars(study)
     assert experiments.base_config("smoke").td3.start_steps == experiments.PROFILES["smoke"].start_steps  # a TD3 field passes too
 
 
