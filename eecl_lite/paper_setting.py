@@ -272,9 +272,9 @@ def scores(profile: str = "paper", store: str | os.PathLike[str] | None = None) 
 
 
 def _wide(table: pd.DataFrame, column: str, where: str) -> pd.DataFrame:
-    """``column`` with a row per seed and a column per arm (``pairing``'s guard refuses two runs of
-    one arm on one seed by name)."""
-    return pd.DataFrame(scores_by_seed(table, "arm", where, score=column)).rename_axis(index="seed", columns="arm")
+    """``column`` with a row per seed (in seed order, whatever the table's) and a column per arm
+    (``pairing``'s guard refuses two runs of one arm on one seed by name)."""
+    return pd.DataFrame(scores_by_seed(table, "arm", where, score=column)).sort_index().rename_axis(index="seed", columns="arm")
 
 
 def _paired(table: pd.DataFrame, group: str, a: str, b: str, column: str) -> tuple[tuple[int, ...], np.ndarray, np.ndarray]:

@@ -51,6 +51,15 @@ def test_the_primary_test_and_the_secondary_family_corrected_over_all_four():
     assert words["novel states per 10k steps (first 100k, ε = 0.1)"] == "more"  # the word for b above a on this row
 
 
+def test_the_pairs_come_in_seed_order_whatever_the_order_of_the_table():
+    shuffled = table().sample(frac=1.0, random_state=3).reset_index(drop=True)
+    reordered = pd.concat([table()[table()["seed"] == s] for s in (3, 1, 4, 0, 2)], ignore_index=True)  # each arm in one odd order
+    for scrambled in (shuffled, reordered):
+        family = primary_family(scrambled)
+        assert family["seeds"] == family["planned_seeds"] == (0, 1, 2, 3, 4)
+        assert family["primary"].comparison.estimate == pytest.approx(primary_family(table())["primary"].comparison.estimate)
+
+
 def test_a_secondary_member_short_of_the_primary_pairs_holds_back_the_whole_family():
     family = primary_family(table(cells={("TD3+EECL", 3, "final_eval"): np.nan}))  # one final policy not yet evaluated
     assert family is not None and family["secondary"] == {}

@@ -41,7 +41,7 @@ def test_ray_sweep_trains_the_missing_runs_to_the_local_executors_logs(tmp_path,
 
 
 def test_killed_ray_worker_is_retried_and_resumes_to_the_same_logs(tmp_path, local_ray):
-    config = pendulum(total_steps=1600, eval_every=400, checkpoint_every=400)
+    config = pendulum(total_steps=3200, eval_every=400, checkpoint_every=400)  # a window of 2,000 steps to kill in, on a fast machine too
     reference = logs(train(config, tmp_path / "direct"))
     store, root = tmp_path / "ray", tmp_path / "ck"
     result = {}
@@ -49,7 +49,7 @@ def test_killed_ray_worker_is_retried_and_resumes_to_the_same_logs(tmp_path, loc
     worker.start()
     status = checkpoint_dir(store, config.run_id(), root) / "status.json"
     deadline = time.time() + 300
-    while not (status.exists() and list(status.parent.glob("checkpoint-*.pt")) and json.loads(status.read_text())["step"] < 1000):
+    while not (status.exists() and list(status.parent.glob("checkpoint-*.pt")) and json.loads(status.read_text())["step"] < 2400):
         assert worker.is_alive() and time.time() < deadline
         time.sleep(0.1)
     os.kill(json.loads(status.read_text())["pid"], signal.SIGKILL)  # the Ray worker training the run

@@ -719,5 +719,9 @@ def test_the_mechanism_words_give_each_methods_q_its_return_and_its_seeds_with_q
                          "q_above": [3, 1, 0], "seeds": [3, 3, 3]})  # fmt: skip
     assert q_against_return(mech, 100) == (f"{LABELS['td3']} 30.8 against 26.2 (Q above it on 1 of 3 seeds); "
                                            f"{LABELS['eecl']} 31.3 against 9.6 (Q above it on 3 of 3 seeds)")  # TD3 first, as the figure
-    with pytest.raises(ValueError, match=r"one row per method at step 75"):
+    with pytest.raises(ValueError, match=r"no row at step 75 for any method"):
         q_against_return(mech, 75)
+    with pytest.raises(ValueError, match=r"no row at step 50 for eecl"):
+        q_against_return(mech, 50, methods=("td3", "eecl"))  # a sentence never names fewer methods than it was asked for
+    with pytest.raises(ValueError, match=r"more than one row per method at step 100 \(td3\)"):
+        q_against_return(pd.concat([mech, mech.iloc[[1]]]), 100)

@@ -274,14 +274,19 @@ def page_note(configs: Sequence[Any], store: Any, profile: str, provenance: bool
     return text
 
 
-def q_against_return(mech: pd.DataFrame, step: int, methods: Sequence[str] = ("td3", "eecl", "decay-only")) -> str:
+def q_against_return(mech: pd.DataFrame, step: int, methods: Sequence[str] | None = None) -> str:
     """The mechanism figure's critics at ``step`` in words, from ``mechanism_summary``'s rows: per
-    method (the first of ``methods`` in order, then any other logged), the critics' mean Q at the
-    probe states against the discounted return that followed, and on how many seeds Q stood above
-    it. The one wording of the page and the answer (descriptive: it tests nothing)."""
+    method, the critics' mean Q at the probe states against the discounted return that followed,
+    and on how many seeds Q stood above it. ``methods``: exactly these, in this order, each
+    required at ``step``; None: every method logged there, TD3, TD3+EECL and decay-only first.
+    The one wording of the page and the answer (descriptive: it tests nothing)."""
     at = mech[mech["step"] == step].set_index("method")
-    if at.index.has_duplicates or not len(at):
-        raise ValueError(f"q_against_return: the mechanism summary needs one row per method at step {step:,} (it has {len(at)})")
-    order = [m for m in methods if m in at.index] + [m for m in at.index if m not in methods]
+    if at.index.has_duplicates:
+        raise ValueError(f"q_against_return: more than one row per method at step {step:,} ({', '.join(at.index[at.index.duplicated()])})")
+    first = ("td3", "eecl", "decay-only")
+    order = list(methods) if methods is not None else [m for m in first if m in at.index] + [m for m in at.index if m not in first]
+    missing = [m for m in order if m not in at.index]
+    if missing or not order:
+        raise ValueError(f"q_against_return: no row at step {step:,} for {', '.join(missing) or 'any method'}")
     return "; ".join(f"{LABELS[m]} {at.at[m, 'q']:.1f} against {at.at[m, 'mc_return']:.1f} "
                      f"(Q above it on {int(at.at[m, 'q_above'])} of {int(at.at[m, 'seeds'])} seeds)" for m in order)  # fmt: skip
