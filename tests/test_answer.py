@@ -40,3 +40,12 @@ def test_the_readme_states_what_the_mechanism_replays_show_of_the_critics():
 
 def test_the_mechanism_sentence_says_how_many_replays_have_reached_the_step_until_all_have(tmp_path):
     assert mechanism_sentence(store=tmp_path) == "The mechanism replays are running: 0 of 9 have reached 100,000 steps."
+
+
+def test_the_readmes_map_names_every_module_of_the_package():
+    text = README.read_text()
+    table = text[text.index("## What is here"):text.index("## Use it")]
+    named = set(re.findall(r"`(?:eecl_lite/)?([a-z_0-9]+)(?:\.py|/)`", table))
+    package = Path(__file__).resolve().parents[1] / "eecl_lite"
+    modules = {p.stem for p in package.glob("*.py") if p.stem != "__init__"} | {p.name for p in package.iterdir() if (p / "__init__.py").exists()}
+    assert modules - named == set(), f"eecl_lite modules the README's 'What is here' does not name: {sorted(modules - named)}"
